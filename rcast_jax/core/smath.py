@@ -1,0 +1,53 @@
+"""Autodiff-safe numerics (house rule, after jaxsim ``rbda/contacts/soft.py``).
+
+Every epsilon carries a one-line reason.
+"""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+# Below this squared norm a vector is treated as zero; keeps sqrt's gradient finite at 0.
+_NORM_EPS2 = 1e-24
+
+
+def safe_norm(x, axis=-1, keepdims=False):
+    """Euclidean norm with a finite (zero) gradient at x = 0."""
+    sq = jnp.sum(x * x, axis=axis, keepdims=keepdims)
+    ok = sq > _NORM_EPS2
+    return jnp.where(ok, jnp.sqrt(jnp.where(ok, sq, 1.0)), 0.0)
+
+
+def safe_normalize(x, axis=-1):
+    """x / |x|, returning 0 for a zero vector with finite gradients."""
+    n = safe_norm(x, axis=axis, keepdims=True)
+    return x / jnp.where(n > 0.0, n, 1.0)
+
+
+def safe_pow(base, exponent):
+    """max(base, 0) ** exponent with finite value and gradient for base <= 0 (double-where).
+
+    Needed for Bekker stresses ``(cos th - cos th_f)^n`` with non-integer n, where the base dips
+    below zero at the arc ends (reference section 14, "NaN from pow of a negative base").
+    """
+    pos = base > 0.0
+    safe_base = jnp.where(pos, base, 1.0)
+    return jnp.where(pos, safe_base ** exponent, 0.0)
+
+
+def cross(a, b):
+    """3-vector cross product on the last axis (explicit, fuses well in XLA)."""
+    return jnp.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
+def xp_of(*xs):
+    """numpy for plain numpy/float inputs (exact float64 MJCF writing), jax.numpy if any is a jax array."""
+    return jnp if any(isinstance(x, jax.Array) for x in xs) else np

@@ -1,0 +1,31 @@
+"""Strict test configuration (after equinox/diffrax): float64 on, rank promotion raises, warnings are
+errors unless named in pyproject's filterwarnings."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("RCAST_PROGRESS", "0")
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
+
+jax.config.update("jax_enable_x64", True)
+jax.config.update("jax_numpy_rank_promotion", "raise")
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = (REPO.parent / "shared" / "data") if (REPO.parent / "shared" / "data").exists() else Path(
+    os.environ.get("RCAST_SHARED_DATA", "/nonexistent"))
+
+
+@pytest.fixture(scope="session")
+def rb_val():
+    from rcast_jax.chassis import load_chassis
+    return load_chassis("rb_val")
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    if not SHARED_DATA.exists():
+        pytest.skip("../shared/data is absent (real single-wheel measurements)")
+    return SHARED_DATA
