@@ -1,5 +1,9 @@
 """Strict test configuration (after equinox/diffrax): float64 on, rank promotion raises, warnings are
-errors unless named in pyproject's filterwarnings."""
+errors unless named in pyproject's filterwarnings.
+
+Rank promotion raises for our own code; MJX itself relies on implicit rank promotion internally, so
+a test module that steps MJX sets ``RANK_PROMOTION = "allow"``.
+"""
 from __future__ import annotations
 
 import os
@@ -11,7 +15,6 @@ import jax  # noqa: E402
 import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
-jax.config.update("jax_numpy_rank_promotion", "raise")
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = (REPO.parent / "shared" / "data") if (REPO.parent / "shared" / "data").exists() else Path(
@@ -29,3 +32,10 @@ def shared_data() -> Path:
     if not SHARED_DATA.exists():
         pytest.skip("../shared/data is absent (real single-wheel measurements)")
     return SHARED_DATA
+
+
+@pytest.fixture(autouse=True)
+def _rank_promotion(request):
+    mode = getattr(request.module, "RANK_PROMOTION", "raise")
+    with jax.numpy_rank_promotion(mode):
+        yield

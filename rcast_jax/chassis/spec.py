@@ -76,7 +76,7 @@ class BodySpec:
 
 
 def _f(x) -> str:
-    return " ".join(f"{float(v):.10g}" for v in np.atleast_1d(np.asarray(x, dtype=float)))
+    return " ".join(repr(float(v)) for v in np.atleast_1d(np.asarray(x, dtype=float)))
 
 
 def to_mjcf(name: str, bodies: Sequence[BodySpec], *, gravity: float, timestep: float,
@@ -91,7 +91,7 @@ def to_mjcf(name: str, bodies: Sequence[BodySpec], *, gravity: float, timestep: 
     def emit(b: BodySpec, indent: int):
         pad = "  " * indent
         lines.append(f'{pad}<body name="{b.name}" pos="{_f(b.pos)}">')
-        lines.append(f'{pad}  <inertial pos="{_f(b.com)}" mass="{float(b.mass):.10g}" diaginertia="{_f(b.inertia)}"/>')
+        lines.append(f'{pad}  <inertial pos="{_f(b.com)}" mass="{float(b.mass)!r}" diaginertia="{_f(b.inertia)}"/>')
         j = b.joint
         if j is not None and not j.locked:
             if j.kind == "free":

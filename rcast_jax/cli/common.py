@@ -20,16 +20,20 @@ def out_dir(path: str) -> Path:
     return p
 
 
-def positive(name: str):
-    def conv(text: str) -> float:
+def positive(name: str, unit: str = ""):
+    """argparse type: a positive finite number (the message names the option and the allowed range)."""
+    import argparse
+    import math
+
+    def positive_number(text: str) -> float:
         try:
             v = float(text)
         except ValueError:
-            raise ConfigError("<command line>", name, f"= {text!r} is not a number", "> 0") from None
-        if not v > 0:
-            raise ConfigError("<command line>", name, f"= {text!r} is out of range", "> 0")
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number; allowed: > 0 {unit}") from None
+        if not (v > 0 and math.isfinite(v)):
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is out of range; allowed: > 0 {unit}")
         return v
-    return conv
+    return positive_number
 
 
 def progress_enabled() -> bool:

@@ -16,7 +16,7 @@ def register(sub) -> None:
     vs = p.add_subparsers(dest="case", required=True)
     sd = vs.add_parser("step-descent", help="backing down a step: quasi-static vs dynamic mu(z) (paper Fig. 5)")
     sd.add_argument("--chassis", default="rb_val", help="chassis TOML file or name in configs/chassis (default rb_val)")
-    sd.add_argument("--step-height", type=positive("--step-height"), default=0.30, help="step height d [m]")
+    sd.add_argument("--step-height", type=positive("--step-height", "[m]"), default=0.30, help="step height d [m]")
     sd.add_argument("--points", type=int, default=29, help="set points strictly inside (0, d) (>= 25)")
     sd.add_argument("--float32", action="store_true", help="run in float32 (default float64)")
     sd.add_argument("--out", required=True, help="output directory")
