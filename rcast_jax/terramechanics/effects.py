@@ -1,0 +1,200 @@
+"""Named physical effects: extensions of the base Bekker / Wong-Reece / Janosi model, each off by default.
+
+Every effect is one :class:`Effect` entry in ``_REGISTRY`` with its equation, parameters (name,
+default, physical range, unit) and source. An effect acts through up to three hooks, called by
+:func:`rcast_jax.terramechanics.forces.wheel_soil_forces` for the enabled effects only:
+
+* ``sinkage_exponent(n, s, p) -> n``          (pressure-sinkage exponent)
+* ``arc(theta_f, theta_m, theta_r, s, p) -> (theta_m, theta_r)``   (stress distribution angles)
+* ``forces(ctx, p) -> (dFx, dFz, dT, dFy)``   (extra force resultants on the wheel)
+
+``p`` maps the effect's parameter names to values (taken from the soil). A new effect is one new
+entry here; the fitting and discovery layers iterate over the registry.
+
+Signs: Fx drawbar pull (positive forward), Fz vertical force on the wheel (positive up), T resisting
+torque about the axle (positive opposes forward rolling), Fy lateral force (opposes lateral slip).
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import jax.numpy as jnp
+
+
+
+@dataclasses.dataclass(frozen=True)
+class EffectParam:
+    """A parameter of an effect; ``soil_key``: it is one of the base soil keys (theta_m_c2, theta_r_c3)."""
+
+    name: str
+    default: float
+    lo: float
+    hi: float
+    unit: str
+    doc: str
+    soil_key: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class Effect:
+    name: str
+    summary: str
+    equation: str
+    source: str
+    params: tuple[EffectParam, ...]
+    sinkage_exponent: Callable | None = None
+    arc: Callable | None = None
+    forces: Callable | None = None
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.params)
+
+
+# -------------------------------------------------------------------------------------- slip_sinkage
+def _slip_sinkage_n(n, s, p):
+    return n + jnp.where(s >= 0.0, p["slip_sinkage_n1"] * s, -p["slip_sinkage_n2"] * s)
+
+
+SLIP_SINKAGE = Effect(
+    name="slip_sinkage",
+    summary="the sinkage exponent grows with slip (slip-induced sinkage / excavation)",
+    equation="n = n0 + n1 s for s >= 0;  n = n0 + n2 |s| for s < 0  (n0: the soil's n)",
+    source="Ding, Gao, Deng, Tao, J. Cent. South Univ. Technol. 17:129-135 (2010); Ding et al., "
+           "J. Terramechanics 48(1):27-45 (2011); skid branch as in Pavlov & Johnson (CMU 3d-terramechanics)",
+    params=(EffectParam("slip_sinkage_n1", 0.3, 0.0, 3.0, "-", "exponent increase per unit driving slip"),
+            EffectParam("slip_sinkage_n2", 0.3, 0.0, 3.0, "-", "exponent increase per unit skid")),
+    sinkage_exponent=_slip_sinkage_n,
+)
+
+
+# -------------------------------------------------------------------------------------- rear_region
+def _rear_arc(theta_f, theta_m, theta_r, s, p):
+    return theta_m, -p["theta_r_c3"] * theta_f
+
+
+REAR_REGION = Effect(
+    name="rear_region",
+    summary="normal and shear stress also act over the rear arc behind the lowest point (soil rebound)",
+    equation="theta_r = -c3 theta_f (base: theta_r = 0); the rear stress follows Wong-Reece's "
+             "equivalent-angle mapping theta_e = theta_f - (theta - theta_r)(theta_f - theta_m)/(theta_m - theta_r)",
+    source="Wong & Reece, J. Terramechanics 4(1):81-98 (1967); Pavlov law theta_r = b0 theta_f "
+           "(gz-terramechanics computeContactGeometry); Ishigami et al., JFR 24(3):233-250 (2007)",
+    params=(EffectParam("theta_r_c3", 0.3, 0.0, 1.0, "-", "rear angle ratio c3", soil_key=True),),
+    arc=_rear_arc,
+)
+
+
+# -------------------------------------------------------------------------------------- stress_peak_shift
+def _peak_shift(theta_f, theta_m, theta_r, s, p):
+    return theta_m + p["theta_m_c2"] * s * theta_f, theta_r
+
+
+STRESS_PEAK_SHIFT = Effect(
+    name="stress_peak_shift",
+    summary="the angle of maximum stress moves forward with slip",
+    equation="theta_m = (c1 + c2 s) theta_f (base: c2 = 0), clipped to [theta_r, theta_f]",
+    source="Wong & Reece, J. Terramechanics 4(1):81-98 (1967) (c1 = 0.43, c2 = 0.32 for compact sand)",
+    params=(EffectParam("theta_m_c2", 0.32, 0.0, 1.0, "-", "slip coefficient c2", soil_key=True),),
+    arc=_peak_shift,
+)
+
+
+# -------------------------------------------------------------------------------------- bulldozing
+def _bulldozing_forces(ctx, p):
+    phi = ctx.phi
+    xc = jnp.pi / 4.0 - phi / 2.0
+    cot_xc = 1.0 / jnp.tan(xc)
+    d1 = cot_xc + jnp.tan(xc + phi)
+    d2 = cot_xc + cot_xc ** 2 / (1.0 / jnp.tan(phi))
+    h = ctx.sinkage
+    rb = p["bulldozing_coefficient"] * ctx.width * d1 * (ctx.cohesion * h + d2 * ctx.unit_weight * h * h / 2.0)
+    z = jnp.zeros_like(rb)
+    return -rb, z, z, z
+
+
+BULLDOZING = Effect(
+    name="bulldozing",
+    summary="resistance of the soil pushed ahead of the wheel's front face",
+    equation="R_b = k_b b D1 (c h + D2 rho g h^2 / 2), D1 = cot X + tan(X + phi), D2 = cot X + cot^2 X / cot phi, "
+             "X = pi/4 - phi/2; subtracted from the drawbar pull (its resultant is radial: no torque)",
+    source="Ishigami, Miwa, Nagatani, Yoshida, JFR 24(3):233-250 (2007), after Hegedus (1960) and "
+           "Wong, Theory of Ground Vehicles, 4th ed. (2008), bulldozing resistance",
+    params=(EffectParam("bulldozing_coefficient", 1.0, 0.0, 5.0, "-", "k_b, 1 = the theory"),),
+    forces=_bulldozing_forces,
+)
+
+
+# -------------------------------------------------------------------------------------- grouser_thrust
+def _grouser_forces(ctx, p):
+    """Passive earth pressure on the engaged grousers (documented in GROUSER_THRUST.equation)."""
+    r, hg, b = ctx.radius, ctx.grouser_height, ctx.width
+    ng = ctx.grouser_count
+    phi = ctx.phi
+    n_phi = jnp.tan(jnp.pi / 4.0 + phi / 2.0) ** 2
+    theta = ctx.theta_g           # (Q,) nodes over the arc where the grouser tips are in the soil
+    w = ctx.weights_g             # (Q,) quadrature weights [rad]
+    depth0 = r - ctx.sinkage      # axle height above the undisturbed surface
+    z_tip = jnp.maximum((r + hg) * jnp.cos(theta) - depth0, 0.0)
+    z_top = jnp.clip(r * jnp.cos(theta) - depth0, 0.0, None)
+    z_top = jnp.minimum(z_top, z_tip)
+    gamma = ctx.unit_weight
+    pressure = 0.5 * gamma * n_phi * (z_tip ** 2 - z_top ** 2) + 2.0 * ctx.cohesion * jnp.sqrt(n_phi) * (z_tip - z_top)
+    # overlapping failure wedges: a grouser's passive wedge reaches L = H tan(45 + phi/2) ahead of it
+    spacing = 2.0 * jnp.pi * (r + hg) / jnp.maximum(ng, 1.0)
+    wedge = jnp.maximum(z_tip - z_top, 1e-9) * jnp.sqrt(n_phi)  # guard: zero-height face -> chi = 1
+    chi = jnp.minimum(1.0, spacing / wedge)
+    # straight or angled grousers: face length b / cos(psi), its normal turned by psi -> same longitudinal force
+    mobil = ctx.shear_mobilisation_g  # sign(j) (1 - exp(-|j|/K)) at each node
+    density = ng / (2.0 * jnp.pi)     # grousers per radian of rim
+    f_t = p["grouser_efficiency"] * density * b * chi * pressure * mobil  # tangential force per radian
+    arm = r + 0.5 * hg
+    dfx = jnp.sum(w * f_t * jnp.cos(theta))
+    dfz = jnp.sum(w * f_t * jnp.sin(theta))
+    dt = jnp.sum(w * f_t) * arm
+    return dfx, dfz, dt, jnp.zeros_like(dfx)
+
+
+GROUSER_THRUST = Effect(
+    name="grouser_thrust",
+    summary="extra thrust from the soil sheared and pushed by the grousers (passive earth pressure on each lug)",
+    equation="F_g(theta) = k_g (N_g / 2 pi) b chi P(theta) sign(j)(1 - exp(-|j|/K)) per radian of the arc where "
+             "the grouser tips are in the soil; P = rho g N_phi (z_tip^2 - z_top^2)/2 + 2 c sqrt(N_phi)(z_tip - z_top) "
+             "(Rankine passive pressure on the buried part of the lug face, N_phi = tan^2(45 + phi/2)); "
+             "chi = min(1, s_g / L), s_g = 2 pi (r + h_g)/N_g the lug spacing and L = (z_tip - z_top) sqrt(N_phi) "
+             "the length of a lug's passive failure wedge (closer lugs share one wedge); tangential at the lug, "
+             "so Fx += int F_g cos, Fz += int F_g sin, T += (r + h_g/2) int F_g; an angled lug (angle psi to the "
+             "axle) has face length b / cos psi with its normal turned by psi: the same longitudinal force",
+    source="Wong, Theory of Ground Vehicles, 4th ed. (2008), passive earth pressure and lug thrust; "
+           "Irani, Bauer, Warkentin, J. Terramechanics 48(4):307-318 (2011), grouser forces on small rigid wheels",
+    params=(EffectParam("grouser_efficiency", 1.0, 0.0, 5.0, "-", "k_g, 1 = the theory"),),
+    forces=_grouser_forces,
+)
+
+_REGISTRY: dict[str, Effect] = {e.name: e for e in (SLIP_SINKAGE, GROUSER_THRUST, BULLDOZING, REAR_REGION,
+                                                    STRESS_PEAK_SHIFT)}
+
+
+def registry() -> dict[str, Effect]:
+    return dict(_REGISTRY)
+
+
+def effect_names() -> tuple[str, ...]:
+    return tuple(_REGISTRY)
+
+
+def get(name: str) -> Effect:
+    if name not in _REGISTRY:
+        raise KeyError(f"unknown effect {name!r}; known: {', '.join(_REGISTRY)}")
+    return _REGISTRY[name]
+
+
+def check_names(names, source: str = "--effects"):
+    from rcast_jax.core.errors import ConfigError
+    for n in names:
+        if n not in _REGISTRY:
+            raise ConfigError(source, n, "is not a known effect", ", ".join(_REGISTRY))
+    return tuple(names)
+
+

@@ -1,0 +1,240 @@
+"""The wheel-soil force function: Bekker pressure-sinkage, Wong-Reece stress distribution, Janosi-Hanamoto
+shear, quadrature over the contact arc, plus the enabled named effects.
+
+Written for one wheel; vmap outside for wheels, rovers, designs and soils (equinox: "write it for one
+example, vmap for batches"). Pure, jit-able and differentiable in every soil and wheel leaf.
+
+Base model (angles from the downward vertical, positive towards travel; reference sections 3-5):
+
+    theta_f = acos(1 - h/r),  theta_m = c1 theta_f,  theta_r = 0
+    sigma(theta) = (k_c/b + k_phi) r^n (cos theta_e - cos theta_f)^n,  theta_e = theta in front of theta_m,
+                   theta_e = theta_f - (theta - theta_r)(theta_f - theta_m)/(theta_m - theta_r) behind it
+    j(theta) = r [(theta_f - theta) - kappa (sin theta_f - sin theta)],  kappa = v / (r omega)
+             = 1 - s (driving, s = 1 - v/(r omega)) or 1/(1 + s) (skidding, s = r omega / v - 1)
+    tau(theta) = (c + sigma tan phi) sign(j) (1 - exp(-|j|/K))
+    Fz = r b int (sigma cos + tau sin),  Fx = r b int (tau cos - sigma sin),  T = r^2 b int tau
+    lateral (Ishigami 2007): j_y = r kappa (theta_f - theta) tan(beta),
+                   Fy = -sign(v_y) r b int (c + sigma tan phi)(1 - exp(-|j_y|/K))
+
+With ``theta_m_c2 = theta_r_c3 = 0`` and no effects this is exactly the classical Wong-Reece model
+(theta_r = 0, theta_m = c1 theta_f), which ignores grousers. The integrals use Gauss-Legendre
+quadrature on the two panels [theta_r, theta_m] and [theta_m, theta_f] (the stress has a kink at
+theta_m), ``quad_order`` nodes each (static), each graded towards its arc end where the stress vanishes
+like a power n of the distance.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+import numpy as np
+
+from rcast_jax.core.pytree import pytree_dataclass, static_field
+from rcast_jax.core.smath import safe_pow
+from rcast_jax.terramechanics import effects as effects_lib
+from rcast_jax.terramechanics.params import Soil, Wheel
+
+DEFAULT_QUAD_ORDER = 16  # nodes per panel; measured error 1.2e-9 of Fz (order 8: 1.9e-7) against adaptive quadrature
+_V_EPS = 1e-6       # [m/s] below this both speeds are "zero": slip 0, no 0/0
+_H_EPS = 1e-9       # [m] sinkage below this: no contact (and no infinite d acos/dh at h = 0)
+_SKID_EPS = 1e-2    # 1 + s is clamped here: a locked wheel (s = -1) fully mobilises the shear (kappa <= 100)
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelSpec:
+    """Static choices: enabled effects (names, in registry order) and quadrature order."""
+
+    effects: tuple[str, ...] = ()
+    quad_order: int = DEFAULT_QUAD_ORDER
+
+    def __post_init__(self):
+        effects_lib.check_names(self.effects)
+        order = tuple(n for n in effects_lib.effect_names() if n in self.effects)
+        object.__setattr__(self, "effects", order)
+
+
+@pytree_dataclass
+class SoilForces:
+    """Wheel-soil force resultants in the wheel frame (x forward along travel, z up).
+
+    Attributes:
+      drawbar_pull: Fx [N] (positive forward).
+      vertical_force: Fz [N] (supports the wheel; equals the load in steady state).
+      torque: resisting torque T about the axle [N m] (the motor supplies T to keep omega).
+      lateral_force: Fy [N] (opposes lateral slip velocity).
+      sinkage: h [m]; slip: s [-]; theta_f, theta_m, theta_r [rad].
+    """
+
+    drawbar_pull: jnp.ndarray
+    vertical_force: jnp.ndarray
+    torque: jnp.ndarray
+    lateral_force: jnp.ndarray
+    sinkage: jnp.ndarray
+    slip: jnp.ndarray
+    theta_f: jnp.ndarray
+    theta_m: jnp.ndarray
+    theta_r: jnp.ndarray
+
+
+@pytree_dataclass
+class _Ctx:
+    """What effect hooks may read (all in the forward-travel frame; the caller mirrors for reverse)."""
+
+    radius: jnp.ndarray
+    width: jnp.ndarray
+    sinkage: jnp.ndarray
+    phi: jnp.ndarray
+    cohesion: jnp.ndarray
+    unit_weight: jnp.ndarray
+    shear_modulus: jnp.ndarray
+    grouser_count: jnp.ndarray
+    grouser_height: jnp.ndarray
+    kappa: jnp.ndarray
+    slip: jnp.ndarray
+    theta_f: jnp.ndarray
+    theta_r: jnp.ndarray
+    theta_g: jnp.ndarray
+    weights_g: jnp.ndarray
+    shear_mobilisation_g: jnp.ndarray
+
+
+def gauss_legendre(order: int):
+    x, w = np.polynomial.legendre.leggauss(order)
+    return x, w
+
+
+def _panel(a, b, x, w):
+    """Nodes and weights of Gauss-Legendre on [a, b] (a, b traced; x, w static numpy)."""
+    half = 0.5 * (b - a)
+    return 0.5 * (a + b) + half * jnp.asarray(x), half * jnp.asarray(w)
+
+
+def _graded_panel(end, other, x, w):
+    """Gauss-Legendre on the segment between ``end`` and ``other``, graded towards ``end``.
+
+    theta = end + (other - end) t^2, t in [0, 1]: the Bekker stress vanishes like |theta - end|^n at the arc
+    ends (n may be < 1), and the substitution turns that into t^(2n) t dt, smooth enough for Gauss
+    quadrature to converge fast for every n of the soil tables (0.5 ... 1.5).
+    """
+    t = 0.5 * (jnp.asarray(x) + 1.0)
+    wt = 0.5 * jnp.asarray(w)
+    span = other - end
+    return end + span * t * t, jnp.abs(span) * 2.0 * t * wt
+
+
+def mobilisation(j, k):
+    """sign(j) (1 - exp(-|j|/K)): Janosi-Hanamoto, odd in j, C1 at j = 0."""
+    return jnp.sign(j) * (-jnp.expm1(-jnp.abs(j) / k))
+
+
+def effective_width(wheel: Wheel, sinkage):
+    """Contact width [m]: b for a cylindrical rim; for a semi-spherical (rounded, radius b/2) tread the chord
+    2 sqrt(h (b - h)) of its cross-section while h < b/2."""
+    b = wheel.width
+    h = jnp.clip(sinkage, 0.0, 0.5 * b)
+    chord = jnp.maximum(2.0 * jnp.sqrt(jnp.maximum(h * (b - h), 1e-30)), 1e-6)  # guard: sqrt'(0) and b_eff > 0
+    return jnp.where(wheel.semi_spherical > 0.5, chord, b)
+
+
+def slip_ratio(v, r_omega):
+    """Combined slip (reference section 1): (r w - v)/max(r w, v), clipped to [-1, 1]; 0 when both vanish."""
+    den = jnp.maximum(jnp.maximum(r_omega, v), _V_EPS)
+    return jnp.clip((r_omega - v) / den, -1.0, 1.0)
+
+
+def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: ModelSpec = ModelSpec(),
+                   travel_sign=1.0) -> SoilForces:
+    """Forces for forward travel at slip ``s`` and slip-angle tangent (core of :func:`wheel_soil_forces`)."""
+    enabled = [effects_lib.get(n) for n in spec.effects]
+    p = _effect_param_view(soil)
+    r = wheel.radius
+    contact = sinkage > _H_EPS
+    h = jnp.where(contact, jnp.minimum(sinkage, r), _H_EPS)
+    s = jnp.clip(slip, -1.0, 1.0)
+    b = effective_width(wheel, h)
+    n = soil.n
+    for e in enabled:
+        if e.sinkage_exponent is not None:
+            n = e.sinkage_exponent(n, s, p)
+    theta_f = jnp.arccos(1.0 - h / r)
+    theta_m = soil.theta_m_c1 * theta_f
+    theta_r = jnp.zeros_like(theta_f)
+    for e in enabled:
+        if e.arc is not None:
+            theta_m, theta_r = e.arc(theta_f, theta_m, theta_r, s, p)
+    theta_r = jnp.clip(theta_r, -0.5 * jnp.pi, 0.0)
+    theta_m = jnp.clip(theta_m, theta_r, theta_f)
+
+    x, w = gauss_legendre(spec.quad_order)
+    th_front, w_front = _graded_panel(theta_f, theta_m, x, w)
+    th_rear, w_rear = _graded_panel(theta_r, theta_m, x, w)
+    theta = jnp.concatenate([th_rear, th_front])
+    weight = jnp.concatenate([w_rear, w_front])
+    # equivalent angle behind theta_m (Wong-Reece); in front theta_e = theta
+    span = jnp.maximum(theta_m - theta_r, 1e-12)  # guard: theta_r = theta_m makes the rear panel empty
+    theta_e_rear = theta_f - (th_rear - theta_r) * (theta_f - theta_m) / span
+    theta_e = jnp.concatenate([theta_e_rear, th_front])
+    k_eq = soil.k_c / b + soil.k_phi
+    sigma = k_eq * safe_pow(r, n) * safe_pow(jnp.cos(theta_e) - jnp.cos(theta_f), n)
+
+    kappa = jnp.where(s >= 0.0, 1.0 - s, 1.0 / jnp.maximum(1.0 + s, _SKID_EPS))
+    j = r * ((theta_f - theta) - kappa * (jnp.sin(theta_f) - jnp.sin(theta)))
+    phi = soil.friction_angle
+    tau_max = soil.cohesion + sigma * jnp.tan(phi)
+    tau = tau_max * mobilisation(j, soil.shear_modulus)
+    cos_t, sin_t = jnp.cos(theta), jnp.sin(theta)
+    fz = r * b * jnp.sum(weight * (sigma * cos_t + tau * sin_t))
+    fx = r * b * jnp.sum(weight * (tau * cos_t - sigma * sin_t))
+    torque = r * r * b * jnp.sum(weight * tau)
+    j_y = r * kappa * (theta_f - theta) * jnp.abs(tan_beta)
+    fy = -jnp.sign(tan_beta) * r * b * jnp.sum(weight * tau_max * (-jnp.expm1(-j_y / soil.shear_modulus)))
+
+    if any(e.forces is not None for e in enabled):
+        hg = wheel.grouser_height
+        theta_tip = jnp.arccos(jnp.clip((r - h) / (r + hg), -1.0, 1.0 - 1e-12))  # guard: d acos at 1
+        th_g, w_g = _panel(theta_r, theta_tip, x, w)
+        j_g = (r + hg) * ((theta_tip - th_g) - kappa * (jnp.sin(theta_tip) - jnp.sin(th_g)))
+        ctx = _Ctx(radius=r, width=b, sinkage=h, phi=phi, cohesion=soil.cohesion,
+                   unit_weight=soil.density * soil.gravity, shear_modulus=soil.shear_modulus,
+                   grouser_count=wheel.grouser_count, grouser_height=hg, kappa=kappa, slip=s, theta_f=theta_f,
+                   theta_r=theta_r, theta_g=th_g, weights_g=w_g,
+                   shear_mobilisation_g=mobilisation(j_g, soil.shear_modulus))
+        for e in enabled:
+            if e.forces is not None:
+                dfx, dfz, dt, dfy = e.forces(ctx, p)
+                fx, fz, torque, fy = fx + dfx, fz + dfz, torque + dt, fy + dfy
+
+    zero = jnp.zeros_like(fx)
+    out = lambda v: jnp.where(contact, v, zero)  # noqa: E731
+    return SoilForces(drawbar_pull=out(fx) * travel_sign, vertical_force=out(fz), torque=out(torque) * travel_sign,
+                      lateral_force=out(fy), sinkage=jnp.where(contact, h, jnp.maximum(sinkage, 0.0)) * 1.0,
+                      slip=s, theta_f=out(theta_f), theta_m=out(theta_m), theta_r=out(theta_r))
+
+
+def wheel_soil_forces(soil: Soil, wheel: Wheel, sinkage, forward_speed, spin_rate, slip_angle=0.0,
+                      spec: ModelSpec = ModelSpec()) -> SoilForces:
+    """Forces on one wheel from its state.
+
+    Args:
+      soil, wheel: parameters (PyTrees).
+      sinkage: h [m], depth of the lowest rim point below the undisturbed surface.
+      forward_speed: v_x [m/s], hub speed along the wheel's heading.
+      spin_rate: omega [rad/s], positive for forward rolling.
+      slip_angle: beta [rad], angle between heading and hub velocity (tan beta = v_y / v_x).
+      spec: static model choices.
+
+    Backward travel is handled by symmetry (mirror, evaluate, mirror back).
+    """
+    r = wheel.radius
+    direction = jnp.where(forward_speed + r * spin_rate >= 0.0, 1.0, -1.0)
+    v = direction * forward_speed
+    rw = direction * spin_rate * r
+    s = slip_ratio(v, rw)
+    return forces_at_slip(soil, wheel, sinkage, s, jnp.tan(slip_angle), spec, travel_sign=direction)
+
+
+def _effect_param_view(soil: Soil) -> dict:
+    view = dict(soil.effect_params)
+    view["theta_m_c2"] = soil.theta_m_c2
+    view["theta_r_c3"] = soil.theta_r_c3
+    return view

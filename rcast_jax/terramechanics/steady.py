@@ -1,0 +1,49 @@
+"""Steady-state evaluation path: sinkage from the vertical load balance Fz(h) = W, then the forces.
+
+The solve is a fixed-count bisection (static iteration count, jit- and vmap-friendly) on the monotone
+Fz(h) over [0, h_max]; derivatives use implicit differentiation, dh/dp = -(dFz/dp)/(dFz/dh), through
+``jax.lax.custom_root``, never through the loop (reference section 5).
+"""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from rcast_jax.terramechanics.forces import ModelSpec, SoilForces, forces_at_slip
+from rcast_jax.terramechanics.params import Soil, Wheel
+
+BISECTION_STEPS = 48  # halves [0, r] to r / 2^48 ~ 4e-16 r: below float64 resolution of h
+
+
+def solve_sinkage(soil: Soil, wheel: Wheel, load, slip, tan_beta=0.0, spec: ModelSpec = ModelSpec(),
+                  h_max_ratio: float = 0.999):
+    """Sinkage h [m] with Fz(h) = load [N] at the given slip (h_max = h_max_ratio * r if unsupported)."""
+    r = wheel.radius
+
+    def residual(h):
+        return forces_at_slip(soil, wheel, h, slip, tan_beta, spec).vertical_force - load
+
+    def solve(f, h0):
+        del h0
+        lo = jnp.zeros_like(r)
+        hi = h_max_ratio * r
+
+        def body(_, bracket):
+            lo, hi = bracket
+            mid = 0.5 * (lo + hi)
+            up = f(mid) < 0.0
+            return jnp.where(up, mid, lo), jnp.where(up, hi, mid)
+
+        lo, hi = jax.lax.fori_loop(0, BISECTION_STEPS, body, (lo, hi))
+        return 0.5 * (lo + hi)
+
+    def tangent_solve(g, y):
+        return y / g(jnp.ones_like(y))
+
+    return jax.lax.custom_root(residual, 0.5 * r, solve, tangent_solve)
+
+
+def steady_state(soil: Soil, wheel: Wheel, load, slip, tan_beta=0.0, spec: ModelSpec = ModelSpec()) -> SoilForces:
+    """Steady-state forces of a wheel under ``load`` [N] at slip ``s`` (forward travel)."""
+    h = solve_sinkage(soil, wheel, load, slip, tan_beta, spec)
+    return forces_at_slip(soil, wheel, h, slip, tan_beta, spec)

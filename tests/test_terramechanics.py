@@ -1,0 +1,250 @@
+"""Terramechanics force function against independent references.
+
+* an independent float64 adaptive quadrature (scipy.integrate.quad) of the Wong-Reece integrals,
+  written here from the equations (not calling the module's integrand);
+* analytic limits: zero sinkage, the n = 1 frictionless Bekker integrals, compaction resistance,
+  the fully mobilised shear limit, the Bekker plate round trip;
+* gradients with respect to every soil parameter against float64 central differences.
+"""
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from rcast_jax.core.errors import ConfigError
+from rcast_jax.terramechanics import (ModelSpec, effect_names, forces_at_slip, load_soil, make_wheel, soil_names,
+                                      steady_state, wheel_soil_forces)
+from rcast_jax.terramechanics import bekker
+from rcast_jax.terramechanics.params import soil_from_dict
+
+integrate = pytest.importorskip("scipy.integrate")
+
+QUAD_REL = 2e-6  # production order (16 per panel) vs adaptive quadrature: measured < 5e-7 on these cases
+
+
+def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0):
+    """Wong-Reece (Fz, Fx, T) by adaptive quadrature, from the textbook equations."""
+    n, kc, kphi = float(soil.n), float(soil.k_c), float(soil.k_phi)
+    c, phi, K = float(soil.cohesion), math.radians(float(soil.friction_angle_deg)), float(soil.shear_modulus)
+    c1 = float(soil.theta_m_c1)
+    tf = math.acos(1 - h / r)
+    tm = min(max((c1 + c2 * s) * tf, -c3 * tf), tf)
+    tr = -c3 * tf
+    kap = (1 - s) if s >= 0 else 1 / max(1 + s, 1e-2)
+
+    def sigma(t):
+        te = t if t >= tm else tf - (t - tr) * (tf - tm) / (tm - tr)
+        base = math.cos(te) - math.cos(tf)
+        return (kc / b + kphi) * r ** n * (base ** n if base > 0 else 0.0)
+
+    def tau(t):
+        j = r * ((tf - t) - kap * (math.sin(tf) - math.sin(t)))
+        return (c + sigma(t) * math.tan(phi)) * math.copysign(1 - math.exp(-abs(j) / K), j)
+
+    opts = dict(epsabs=0.0, epsrel=1e-12, limit=200, points=[tm])
+    fz = r * b * integrate.quad(lambda t: sigma(t) * math.cos(t) + tau(t) * math.sin(t), tr, tf, **opts)[0]
+    fx = r * b * integrate.quad(lambda t: tau(t) * math.cos(t) - sigma(t) * math.sin(t), tr, tf, **opts)[0]
+    tq = r * r * b * integrate.quad(tau, tr, tf, **opts)[0]
+    return fz, fx, tq
+
+
+CASES = [("dry_sand", 0.098, 0.0508, 0.02, 0.3), ("lete_sand", 0.2, 0.15, 0.015, 0.6),
+         ("clay", 0.3, 0.2, 0.04, -0.4), ("cmu_sand", 0.058, 0.05, 0.015, 0.9),
+         ("hit_lss1", 0.157, 0.165, 0.008, 0.05), ("lunar_simulant", 0.09, 0.11, 0.01, -0.95)]
+
+
+@pytest.mark.parametrize("name,r,b,h,s", CASES)
+def test_base_integrals_match_independent_quadrature(name, r, b, h, s):
+    soil = load_soil(name)
+    wheel = make_wheel(r, b)
+    f = forces_at_slip(soil, wheel, h, s)
+    fz, fx, tq = ref_integrals(soil, r, b, h, s)
+    scale = abs(fz)
+    assert float(f.vertical_force) == pytest.approx(fz, rel=QUAD_REL)
+    assert float(f.drawbar_pull) == pytest.approx(fx, abs=QUAD_REL * scale)
+    assert float(f.torque) == pytest.approx(tq, abs=QUAD_REL * scale * r)
+
+
+@pytest.mark.parametrize("name,r,b,h,s", CASES[:3])
+def test_rear_region_and_peak_shift_match_independent_quadrature(name, r, b, h, s):
+    soil = load_soil(name)
+    wheel = make_wheel(r, b)
+    spec = ModelSpec(effects=("rear_region", "stress_peak_shift"))
+    f = forces_at_slip(soil, wheel, h, s, spec=spec)
+    fz, fx, tq = ref_integrals(soil, r, b, h, s, c2=float(soil.theta_m_c2), c3=float(soil.theta_r_c3))
+    assert float(f.vertical_force) == pytest.approx(fz, rel=QUAD_REL)
+    assert float(f.drawbar_pull) == pytest.approx(fx, abs=QUAD_REL * abs(fz))
+    assert float(f.torque) == pytest.approx(tq, abs=QUAD_REL * abs(fz) * r)
+
+
+def test_quadrature_converges():
+    soil, wheel = load_soil("lete_sand"), make_wheel(0.2, 0.15)
+    fz, fx, tq = ref_integrals(soil, 0.2, 0.15, 0.015, 0.6)
+    errs = [abs(float(forces_at_slip(soil, wheel, 0.015, 0.6, spec=ModelSpec(quad_order=q)).drawbar_pull) - fx)
+            for q in (4, 8, 16, 32)]
+    assert errs[-1] < 1e-9 * abs(fz) and errs[0] > errs[1] > errs[2]
+
+
+def _frictionless(n=1.0, c1=0.0):
+    return soil_from_dict(dict(n=n, k_c=2000.0, k_phi=8e5, cohesion=0.0, friction_angle_deg=1e-9,
+                               shear_modulus=0.01, theta_m_c1=c1, theta_m_c2=0.0, theta_r_c3=0.0, density=1500.0,
+                               source="test"))
+
+
+def test_frictionless_n1_bekker_integrals_are_analytic():
+    """n = 1, no shear, theta_m = 0: Fz = r^2 b k (tf/2 - sin(2 tf)/4), Fx = -b k z^2 / 2 (compaction)."""
+    soil = _frictionless()
+    r, b, h = 0.15, 0.1, 0.02
+    k = 2000.0 / b + 8e5
+    tf = math.acos(1 - h / r)
+    f = forces_at_slip(soil, make_wheel(r, b), h, 0.3)
+    assert float(f.vertical_force) == pytest.approx(r * r * b * k * (tf / 2 - math.sin(2 * tf) / 4), rel=1e-10)
+    assert float(f.drawbar_pull) == pytest.approx(-b * k * h * h / 2, rel=1e-10)
+    # phi = 1e-9 deg leaves T = r^2 b tan(phi) int sigma ~ 6e-10 N m (not zero; the soil reader needs phi > 0)
+    assert abs(float(f.torque)) < 1e-8
+
+
+def test_zero_sinkage_gives_zero_forces_and_finite_gradients():
+    soil, wheel = load_soil("dry_sand"), make_wheel(0.1, 0.05)
+    f = wheel_soil_forces(soil, wheel, 0.0, 0.1, 1.0)
+    assert all(float(getattr(f, k)) == 0.0 for k in ("drawbar_pull", "vertical_force", "torque", "lateral_force"))
+    g = jax.grad(lambda h: wheel_soil_forces(soil, wheel, h, 0.1, 1.0).vertical_force)(0.0)
+    assert np.isfinite(float(g))
+
+
+def test_fully_mobilised_shear_limit():
+    """s -> 1 with tiny K: tau = c + sigma tan(phi) everywhere, so T = r^2 b int (c + sigma tan phi)."""
+    soil = load_soil("dry_sand").set(shear_modulus=jnp.asarray(1e-9))
+    r, b, h = 0.1, 0.06, 0.02
+    f = forces_at_slip(soil, make_wheel(r, b), h, 1.0)
+    tf = math.acos(1 - h / r)
+    tm = float(soil.theta_m_c1) * tf
+    k = float(soil.k_c) / b + float(soil.k_phi)
+    n = float(soil.n)
+
+    def sig(t):
+        te = t if t >= tm else tf - t * (tf - tm) / tm
+        return k * r ** n * max(math.cos(te) - math.cos(tf), 0.0) ** n
+
+    phi = math.radians(28.0)
+    tq = r * r * b * integrate.quad(lambda t: float(soil.cohesion) + sig(t) * math.tan(phi), 0.0, tf,
+                                    points=[tm], epsrel=1e-12)[0]
+    assert float(f.torque) == pytest.approx(tq, rel=1e-5)
+
+
+def test_bekker_plate_round_trip_and_closed_form():
+    soil = load_soil("lete_sand")
+    for b in (0.05, 0.2):
+        for z in (1e-3, 0.02, 0.1):
+            p = bekker.plate_pressure(soil, b, z)
+            assert float(bekker.plate_sinkage(soil, b, p)) == pytest.approx(z, rel=1e-12)
+    # the rigid-wheel closed form (small-angle approximation) against the solved sinkage, frictionless n = 1
+    soil = _frictionless()
+    r, b, W = 0.5, 0.2, 400.0
+    z0 = float(bekker.rigid_wheel_static_sinkage(soil, r, b, W))
+    h = float(steady_state(soil, make_wheel(r, b), W, 0.0).sinkage)
+    assert h == pytest.approx(z0, rel=0.02)  # the closed form neglects O(theta_f^2) terms (theta_f ~ 0.17 here)
+
+
+def test_steady_state_balances_the_load():
+    soil, wheel = load_soil("hit_lss1"), make_wheel(0.157, 0.165)
+    for s in (-0.5, 0.0, 0.2, 0.6):
+        f = steady_state(soil, wheel, 80.0, s, spec=ModelSpec(effects=effect_names()))
+        assert float(f.vertical_force) == pytest.approx(80.0, rel=1e-9)
+
+
+def test_base_model_ignores_c2_c3_and_grousers():
+    """Effects off: c2, c3 and grousers change nothing (exactly the classical Wong-Reece model)."""
+    soil = load_soil("dry_sand")
+    a = forces_at_slip(soil.set(theta_m_c2=jnp.asarray(0.0), theta_r_c3=jnp.asarray(0.0)), make_wheel(0.1, 0.05),
+                       0.02, 0.4)
+    b = forces_at_slip(soil.set(theta_m_c2=jnp.asarray(0.5), theta_r_c3=jnp.asarray(0.6)),
+                       make_wheel(0.1, 0.05, grouser_count=18, grouser_height=0.006), 0.02, 0.4)
+    for k in ("drawbar_pull", "vertical_force", "torque"):
+        assert float(getattr(a, k)) == float(getattr(b, k))
+
+
+@pytest.mark.parametrize("effect", effect_names())
+def test_every_effect_changes_the_result_and_vanishes_with_its_parameter(effect):
+    from rcast_jax.terramechanics import effects
+    soil = load_soil("dry_sand")
+    wheel = make_wheel(0.1, 0.05, grouser_count=12, grouser_height=0.008)
+    base = steady_state(soil, wheel, 40.0, 0.4)
+    on = steady_state(soil, wheel, 40.0, 0.4, spec=ModelSpec(effects=(effect,)))
+    assert abs(float(on.drawbar_pull) - float(base.drawbar_pull)) > 1e-3 or \
+        abs(float(on.sinkage) - float(base.sinkage)) > 1e-6
+    zeroed = soil.set(**{p.name: jnp.asarray(0.0) for p in effects.get(effect).params})
+    off = steady_state(zeroed, wheel, 40.0, 0.4, spec=ModelSpec(effects=(effect,)))
+    assert float(off.drawbar_pull) == pytest.approx(float(base.drawbar_pull), rel=1e-9, abs=1e-9)
+
+
+def test_lateral_force_opposes_slip_angle_and_grows_with_it():
+    soil, wheel = load_soil("lunar_simulant"), make_wheel(0.09, 0.11)
+    fy = [float(wheel_soil_forces(soil, wheel, 0.01, 0.1, 0.1 / 0.09 * 1.2, math.radians(a)).lateral_force)
+          for a in (0, 5, 15, 30, -15)]
+    assert fy[0] == 0.0 and fy[1] < 0 and fy[2] < fy[1] and fy[3] < fy[2] and fy[4] == pytest.approx(-fy[2])
+
+
+def test_backward_travel_mirrors_forward():
+    soil, wheel = load_soil("dry_sand"), make_wheel(0.1, 0.05)
+    fwd = wheel_soil_forces(soil, wheel, 0.02, 0.1, 1.3)
+    bwd = wheel_soil_forces(soil, wheel, 0.02, -0.1, -1.3)
+    assert float(bwd.drawbar_pull) == pytest.approx(-float(fwd.drawbar_pull), rel=1e-12)
+    assert float(bwd.torque) == pytest.approx(-float(fwd.torque), rel=1e-12)
+    assert float(bwd.vertical_force) == pytest.approx(float(fwd.vertical_force), rel=1e-12)
+
+
+def test_gradients_wrt_every_soil_parameter_match_central_differences():
+    soil = load_soil("dry_sand")
+    wheel = make_wheel(0.1, 0.05, grouser_count=12, grouser_height=0.008)
+    spec = ModelSpec(effects=effect_names())
+
+    def outputs(values):
+        s = soil.set(**values)
+        f = steady_state(s, wheel, 40.0, 0.35, spec=spec)
+        return jnp.stack([f.drawbar_pull, f.sinkage * 1e3, f.torque])
+
+    names = soil.parameter_names()
+    x0 = {k: jnp.asarray(soil.get(k)) for k in names}
+    jac = jax.jacobian(outputs)(x0)
+    for k in names:
+        g = np.asarray(jac[k])
+        h = 1e-6 * max(abs(float(x0[k])), 1e-3)
+        fp = np.asarray(outputs({**x0, k: x0[k] + h}))
+        fm = np.asarray(outputs({**x0, k: x0[k] - h}))
+        fd = (fp - fm) / (2 * h)
+        assert np.all(np.isfinite(g)), k
+        np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-7 * np.abs(fp).max() / max(abs(float(x0[k])), 1e-3),
+                                   err_msg=k)
+
+
+def test_soil_library():
+    names = soil_names()
+    assert len(names) >= 10
+    for required in ("dry_sand", "lete_sand", "sandy_loam", "clay", "lunar_soil", "lunar_simulant", "hit_lss1",
+                     "mars_simulant", "cmu_sand"):
+        assert required in names
+    ds = load_soil("dry_sand")
+    assert (float(ds.n), float(ds.k_c), float(ds.k_phi), float(ds.cohesion), float(ds.friction_angle_deg)) == (
+        1.1, 990.0, 1528430.0, 1040.0, 28.0)
+    from rcast_jax.terramechanics.params import soil_source
+    assert all(len(soil_source(n)) > 20 for n in names)
+
+
+@pytest.mark.parametrize("key,value,allowed", [("k_phi", -5.0, ">= 0"), ("friction_angle_deg", 95.0, "< 90"),
+                                               ("friction_angle_deg", 0.0, "> 0"), ("n", 0.0, "> 0"),
+                                               ("cohesion", -1.0, ">= 0"), ("shear_modulus", 0.0, "> 0")])
+def test_invalid_soil_values_are_rejected(tmp_path, key, value, allowed):
+    from rcast_jax.terramechanics.params import soil_dir
+    text = (soil_dir() / "dry_sand.toml").read_text()
+    lines = [f"{key} = {value}" if line.startswith(f"{key} =") else line for line in text.splitlines()]
+    p = tmp_path / "bad_soil.toml"
+    p.write_text("\n".join(lines))
+    with pytest.raises(ConfigError) as ei:
+        load_soil(p)
+    msg = str(ei.value)
+    assert str(p) in msg and f"'{key}'" in msg and allowed in msg, msg
