@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import mjx
+from rcast_jax.core.mjx_import import mjx
 
 from rcast_jax.chassis import families
 from rcast_jax.chassis.spec import to_mjcf

@@ -7,15 +7,14 @@ import sys
 
 from rcast_jax.core.errors import ConfigError, DataError
 
-_COMMANDS = ("demo", "validate")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from rcast_jax.cli import demo, validate
+    from rcast_jax.cli import demo, testbed, validate
 
     p = argparse.ArgumentParser(prog="rcast", description="rcast-jax: rover mobility simulation (MJX + JAX)")
     sub = p.add_subparsers(dest="command", required=True)
-    for mod in (demo, validate):
+    for mod in (demo, validate, testbed):
         mod.register(sub)
     return p
 

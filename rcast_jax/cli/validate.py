@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
@@ -21,6 +22,16 @@ def register(sub) -> None:
     sd.add_argument("--float32", action="store_true", help="run in float32 (default float64)")
     sd.add_argument("--out", required=True, help="output directory")
     sd.set_defaults(func=run_step_descent)
+    ft = vs.add_parser("five-treads", help="the paper's five wheel treads on a dry sand (single-wheel testbed)")
+    ft.add_argument("--soil", default="dry_sand", help="library soil or TOML file (default dry_sand)")
+    ft.add_argument("--loads", default="15,30,60", help="vertical loads [N], comma-separated (paper: not stated)")
+    ft.add_argument("--slips", default="0.1,0.2,0.3,0.4,0.5,0.6,0.7")
+    ft.add_argument("--effects", default="grouser_thrust")
+    ft.add_argument("--mode", choices=("steady", "dynamic", "both"), default="both",
+                    help="both: run both paths and tabulate their agreement")
+    ft.add_argument("--trials", type=int, default=3)
+    ft.add_argument("--out", required=True)
+    ft.set_defaults(func=run_five_treads)
 
 
 def run_step_descent(args: argparse.Namespace) -> int:
@@ -79,3 +90,106 @@ def run_step_descent(args: argparse.Namespace) -> int:
           f"max penetration {summary['max_penetration_m'] * 1e3:.3f} mm")
     print(f"wrote {out / 'step_descent.csv'}, {out / 'step_descent.png'}, {out / 'step_descent.json'}")
     return 0 if summary["passed"] else 1
+
+
+def run_five_treads(args: argparse.Namespace) -> int:
+    enable_x64(True)
+    from rcast_jax.cli.testbed import float_list
+    from rcast_jax.io import provenance
+    from rcast_jax.reports import figures
+    from rcast_jax.scenarios import testbed, treads
+    from rcast_jax.terramechanics import ModelSpec, load_soil
+    from rcast_jax.terramechanics.effects import check_names
+    from rcast_jax.wheeldata import write_csv
+
+    loads = float_list("--loads", 1e-9)(args.loads)
+    slips = float_list("--slips", -1.0, 1.0, hi_open=True)(args.slips)
+    soil = load_soil(args.soil)
+    spec = ModelSpec(effects=check_names([e for e in args.effects.split(",") if e]))
+    ids, wheels = zip(*treads.five_treads())
+    settings = testbed.TestbedSettings(trials=args.trials)
+    out = out_dir(args.out)
+    modes = ("steady", "dynamic") if args.mode == "both" else (args.mode,)
+    meta = provenance(config={"soil": soil.as_dict(), "soil_name": soil.name, "effects": list(spec.effects),
+                              "loads_N": loads, "slips": slips, "grouser_angle_deg": treads.ANGLED_DEG},
+                      settings=settings, seed=settings.seed)
+    results = {}
+    for mode in modes:
+        t0 = time.time()
+        with Progress(1 if mode == "steady" else settings.chunks, f"five treads ({mode})",
+                      enabled=progress_enabled()) as bar:
+            ds = testbed.run([soil], [soil.name], list(wheels), list(ids), loads, slips, mode, spec, settings, bar)
+        results[mode] = ds
+        write_csv(out / f"testbed_{mode}.csv", ds, meta={**meta, "mode": mode, "wall_time_s": time.time() - t0})
+    main = results["steady" if "steady" in results else modes[0]]
+    # ratios from the nominal soil (no trial scatter): what the model itself predicts for each tread
+    nominal = testbed.run([soil], [soil.name], list(wheels), list(ids), loads, slips, "steady", spec,
+                          dataclasses.replace(settings, trials=1, variability=0.0))
+    write_csv(out / "testbed_nominal.csv", nominal, meta={**meta, "mode": "steady", "variability": 0.0})
+    lines = _tread_table(nominal, ids, loads, slips)
+    if len(modes) == 2:
+        lines += _agreement_table(results["steady"], results["dynamic"])
+    (out / "five_treads.md").write_text("\n".join(lines) + "\n")
+    for load in loads:
+        sel = main.select(main.vertical_load_N == load)
+        sums = {i: sel.select(sel.wheel_id == i).summary(load_step=None) for i in ids}
+        figures.single_wheel(sums, out / f"five_treads_W{load:g}N.png",
+                             title=f"Five treads on {soil.name}, W = {load:g} N ({'+'.join(spec.effects) or 'base'})",
+                             meta=meta)
+    print("\n".join(lines))
+    print(f"wrote {out}")
+    return 0
+
+
+def _means(ds, wheel_id, load):
+    sel = ds.select((ds.wheel_id == wheel_id) & (ds.vertical_load_N == load))
+    sm = sel.summary(load_step=None)
+    order = np.argsort(sm["slip"])
+    return np.asarray(sm["slip"])[order], np.asarray(sm["drawbar_pull_N_mean"])[order], \
+        np.asarray(sm["sinkage_m_mean"])[order]
+
+
+def _tread_table(ds, ids, loads, slips):
+    lines = ["# Five treads: drawbar-pull ratios and sinkage changes (model, nominal soil)", "",
+             "Paper (dry sand, load not stated): 9 grousers about 5x the smooth drawbar pull, 18 about +30 % over 9,",
+             "little effect on sinkage, no significant difference among the 18-grouser treads.", ""]
+    for load in loads:
+        lines += [f"## W = {load:g} N", "",
+                  "| slip | DP smooth [N] | DP 9 [N] | DP 18 [N] | DP 9 / smooth | DP 18 / 9 | DP 18 angled / 18 | "
+                  "DP 18 semi-sph. / 18 | sinkage smooth [mm] | sinkage 9 vs smooth | sinkage 18 vs 9 |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+        s, dp0, h0 = _means(ds, "smooth", load)
+        _, dp9, h9 = _means(ds, "g9_straight", load)
+        _, dp18, h18 = _means(ds, "g18_straight", load)
+        _, dpa, _ = _means(ds, "g18_angled", load)
+        _, dps, _ = _means(ds, "g18_semi_spherical", load)
+        for i in range(len(s)):
+            r1 = dp9[i] / dp0[i] if dp0[i] > 0.05 else float("nan")  # a ratio to DP <= 0 has no meaning
+            lines.append(f"| {s[i]:.2f} | {dp0[i]:.2f} | {dp9[i]:.2f} | {dp18[i]:.2f} | "
+                         f"{'n/a (smooth DP <= 0)' if np.isnan(r1) else f'{r1:.2f}'} | "
+                         f"{'n/a' if dp9[i] <= 0.05 else f'{dp18[i] / dp9[i]:.2f}'} | "
+                         f"{dpa[i] / dp18[i]:.2f} | {dps[i] / dp18[i]:.2f} | {h0[i] * 1e3:.1f} | "
+                         f"{(h9[i] / h0[i] - 1) * 100:+.1f} % | {(h18[i] / h9[i] - 1) * 100:+.1f} % |")
+        lines.append("")
+    return lines
+
+
+def _agreement_table(steady, dynamic):
+    lines = ["## Dynamic MJX testbed against the steady-state path (every trial, slips 0.1 to 0.7)", "",
+             "| tread | load [N] | slip | DP steady [N] | DP dynamic [N] | rel. diff DP | sinkage steady [mm] | "
+             "sinkage dynamic [mm] | rel. diff sinkage |", "|---|---|---|---|---|---|---|---|---|"]
+    worst_dp = worst_h = 0.0
+    for i in range(len(steady)):
+        if not (0.1 - 1e-9 <= steady.slip[i] <= 0.7 + 1e-9):
+            continue
+        a, b = steady.drawbar_pull_N[i], dynamic.drawbar_pull_N[i]
+        ha, hb = steady.sinkage_m[i], dynamic.sinkage_m[i]
+        rd = abs(b - a) / max(abs(a), 1e-9)
+        rh = abs(hb - ha) / ha
+        worst_dp, worst_h = max(worst_dp, rd), max(worst_h, rh)
+        if steady.trial[i] == 0:
+            lines.append(f"| {steady.wheel_id[i]} | {steady.vertical_load_N[i]:g} | {steady.slip[i]:.2f} | {a:.4f} | "
+                         f"{b:.4f} | {rd:.1e} | {ha * 1e3:.4f} | {hb * 1e3:.4f} | {rh:.1e} |")
+    lines += ["", f"Largest relative difference over all {len(steady)} trials with 0.1 <= s <= 0.7: "
+              f"drawbar pull {worst_dp:.2e}, sinkage {worst_h:.2e} (limit 2e-2). Rows above: trial 0 of each case.", ""]
+    return lines

@@ -50,3 +50,41 @@ def step_descent(z, mu_qs, mu_dyn, step_height: float, title: str, path, meta=No
     ax2.set_xlim(step_height, 0.0)
     ax2.grid(alpha=0.3)
     return save(fig, path, meta)
+
+
+QUANTITIES = (("drawbar_pull_N", "drawbar pull [N]"), ("torque_Nm", "torque [N m]"), ("sinkage_m", "sinkage [mm]"))
+
+
+def single_wheel(summaries: dict, path, title: str = "", meta=None, curves: dict | None = None):
+    """Drawbar pull, torque and sinkage against slip: per series the trial means with 95 % confidence
+    intervals (``summaries``: label -> WheelDataset.summary() dict), optional model ``curves``
+    (label -> dict slip/quantity arrays) as lines."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.9))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (label, sm) in enumerate(summaries.items()):
+        c = colors[i % len(colors)]
+        order = np.argsort(sm["slip"])
+        for ax, (q, ylabel) in zip(axes, QUANTITIES):
+            scale = 1e3 if q == "sinkage_m" else 1.0
+            y = np.asarray(sm[f"{q}_mean"])[order] * scale
+            if np.all(np.isnan(y)):
+                continue
+            ci = np.nan_to_num(np.asarray(sm[f"{q}_ci95"])[order] * scale)
+            ax.errorbar(np.asarray(sm["slip"])[order], y, yerr=ci, fmt="o", ms=4, capsize=3, color=c,
+                        label=label if curves is None else f"{label} (data)")
+            ax.set_ylabel(ylabel)
+    for i, (label, cv) in enumerate((curves or {}).items()):
+        c = colors[i % len(colors)]
+        for ax, (q, _) in zip(axes, QUANTITIES):
+            if q in cv:
+                scale = 1e3 if q == "sinkage_m" else 1.0
+                ax.plot(cv["slip"], np.asarray(cv[q]) * scale, "-", color=c, label=f"{label} (model)")
+    for ax in axes:
+        ax.set_xlabel("slip s [-]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return save(fig, path, meta)

@@ -37,7 +37,7 @@ def jax_force_fn(rover, terrain, ground, ctrl_fn):
     """A ``force_fn`` that evaluates our JAX wheel-ground law on the C state (via ``mjx.put_data``)."""
     import jax
     import jax.numpy as jnp
-    from mujoco import mjx
+    from rcast_jax.core.mjx_import import mjx
 
     from rcast_jax.sim.step import differential_qfrc, wheel_states
 

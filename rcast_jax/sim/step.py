@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from mujoco import mjx
+from rcast_jax.core.mjx_import import mjx
 
 from rcast_jax.chassis.model import Rover
 from rcast_jax.contact.base import WheelForce, WheelState
