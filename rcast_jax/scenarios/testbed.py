@@ -142,14 +142,12 @@ def rig(dt: float) -> tuple[Rover, mujoco.MjModel]:
     return rover, m
 
 
-def run_dynamic(cases: Case, spec: ModelSpec, settings: TestbedSettings,
-                progress: Callable[[int, int], None] | None = None):
-    """Dynamic MJX path for a batch of cases: dict of arrays (B,) (means over the averaging window)."""
+def _rig_program(spec: ModelSpec, settings: TestbedSettings):
+    """(init(case) -> carry, advance(carry, case, k0, n) -> carry, finish(carry) -> means (5,)) of the rig."""
     s = settings
     base, m = rig(s.dt)
     n_steps = int(round(s.duration / s.dt))
     n_avg = int(round(s.average_time / s.dt))
-    chunk = math.ceil(n_steps / s.chunks)
     terr = terrain_lib.flat(0.0)
     g = 9.81
     m_free = CARRIAGE_Z_MASS + WHEEL_MASS
@@ -160,9 +158,9 @@ def run_dynamic(cases: Case, spec: ModelSpec, settings: TestbedSettings,
         # carriage and wheel already at their set speeds (the rig is brought up to speed before recording)
         qd = jnp.zeros(m.nv).at[0].set(s.speed).at[2].set(spin_rate(s.speed, c.wheel.radius, c.slip))
         d = initial_data(base, q, qd)
-        return d, jnp.zeros(6)
+        return d, jnp.zeros(6, dtype=d.qpos.dtype)
 
-    def advance(carry, c: Case, k0):
+    def advance(carry, c: Case, k0, n: int, checkpoint: bool = False):
         rover = base.replace(wheel_radius=c.wheel.radius[None], wheel_width=c.wheel.width[None])
         ground = SoilContact(soil=c.soil, wheel=c.wheel, damping=jnp.asarray(s.soil_damping), spec=spec)
         omega = spin_rate(s.speed, c.wheel.radius, c.slip)
@@ -181,17 +179,42 @@ def run_dynamic(cases: Case, spec: ModelSpec, settings: TestbedSettings,
             inside = (k >= n_steps - n_avg) & (k < n_steps)
             return (d, acc + jnp.where(inside, rec, 0.0)), None
 
-        return jax.lax.scan(body, carry, k0 + jnp.arange(chunk))[0]
+        if checkpoint:
+            body = jax.checkpoint(body)
+        return jax.lax.scan(body, carry, k0 + jnp.arange(n))[0]
 
+    def finish(carry):
+        acc = carry[1]
+        return acc[:5] / acc[5]
+
+    return init, advance, finish, n_steps
+
+
+def simulate_means(cases: Case, spec: ModelSpec, settings: TestbedSettings, checkpoint: bool = True):
+    """Pure, differentiable dynamic testbed: (B, 5) window means of drawbar pull, vertical force, torque,
+    sinkage and slip. ``jax.checkpoint`` on the step keeps reverse-mode memory per step to the carry."""
+    init, advance, finish, n_steps = _rig_program(spec, settings)
+
+    def one(c):
+        return finish(advance(init(c), c, 0, n_steps, checkpoint))
+
+    return jax.vmap(one)(cases)
+
+
+def run_dynamic(cases: Case, spec: ModelSpec, settings: TestbedSettings,
+                progress: Callable[[int, int], None] | None = None):
+    """Dynamic MJX path for a batch of cases: dict of arrays (B,) (means over the averaging window)."""
+    s = settings
+    init, advance, finish, n_steps = _rig_program(spec, s)
+    chunk = math.ceil(n_steps / s.chunks)
     init_b = jax.jit(jax.vmap(init))
-    adv_b = jax.jit(jax.vmap(advance, in_axes=(0, 0, None)))
+    adv_b = jax.jit(jax.vmap(lambda cr, c, k0: advance(cr, c, k0, chunk), in_axes=(0, 0, None)))
     carry = init_b(cases)
     for i in range(s.chunks):
         carry = adv_b(carry, cases, i * chunk)
         if progress is not None:
             progress(i + 1, s.chunks)
-    acc = np.asarray(carry[1])
-    mean = acc[:, :5] / acc[:, 5:6]
+    mean = np.asarray(jax.vmap(finish)(carry))
     return {"drawbar_pull_N": mean[:, 0], "vertical_force_N": mean[:, 1], "torque_Nm": mean[:, 2],
             "sinkage_m": mean[:, 3], "slip_measured": mean[:, 4]}
 

@@ -1,8 +1,9 @@
 """Steady-state evaluation path: sinkage from the vertical load balance Fz(h) = W, then the forces.
 
-The solve is a fixed-count bisection (static iteration count, jit- and vmap-friendly) on the monotone
-Fz(h) over [0, h_max]; derivatives use implicit differentiation, dh/dp = -(dFz/dp)/(dFz/dh), through
-``jax.lax.custom_root``, never through the loop (reference section 5).
+The solve is a fixed-count bisection on the monotone Fz(h) over [0, h_max] followed by a few Newton steps
+kept inside the final bracket (static iteration counts: jit- and vmap-friendly); derivatives use implicit
+differentiation, dh/dp = -(dFz/dp)/(dFz/dh), through ``jax.lax.custom_root``, never through the loop
+(reference section 5).
 """
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ import jax.numpy as jnp
 from rcast_jax.terramechanics.forces import ModelSpec, SoilForces, forces_at_slip
 from rcast_jax.terramechanics.params import Soil, Wheel
 
-BISECTION_STEPS = 48  # halves [0, r] to r / 2^48 ~ 4e-16 r: below float64 resolution of h
+BISECTION_STEPS = 16  # brackets h to r / 2^16 (~1.5e-6 m for r = 0.1 m) ...
+NEWTON_STEPS = 4      # ... from which Newton converges quadratically to float64 resolution
 
 
 def solve_sinkage(soil: Soil, wheel: Wheel, load, slip, tan_beta=0.0, spec: ModelSpec = ModelSpec(),
@@ -35,7 +37,13 @@ def solve_sinkage(soil: Soil, wheel: Wheel, load, slip, tan_beta=0.0, spec: Mode
             return jnp.where(up, mid, lo), jnp.where(up, hi, mid)
 
         lo, hi = jax.lax.fori_loop(0, BISECTION_STEPS, body, (lo, hi))
-        return 0.5 * (lo + hi)
+
+        def newton(_, h):
+            val, slope = jax.jvp(f, (h,), (jnp.ones_like(h),))
+            step = val / jnp.where(slope > 0.0, slope, 1.0)
+            return jnp.clip(h - step, lo, hi)  # stay in the bracket: Fz is monotone there
+
+        return jax.lax.fori_loop(0, NEWTON_STEPS, newton, 0.5 * (lo + hi))
 
     def tangent_solve(g, y):
         return y / g(jnp.ones_like(y))

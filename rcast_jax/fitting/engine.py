@@ -1,0 +1,243 @@
+"""The fitting engine: weighted least squares on drawbar pull, torque and sinkage jointly.
+
+    loss(u) = 1/2 sum_rows sum_q m_rq ((y_rq(T(u)) - y*_rq) / sigma_q)^2
+
+with y the model (steady-state path, or the differentiable MJX testbed), y* the measurements, m the
+measured-mask and sigma_q the data's noise scales. Two phases, all batched with vmap:
+
+1. optax Adam from several starts in parallel (the start values spread around the initial soil), in
+   compiled chunks; a start stops improving when its loss changes by less than ``rtol`` over a chunk;
+2. Levenberg-Marquardt polish of the best start, with the residual Jacobian from forward-mode
+   differentiation; converged when an accepted step changes u by < 1e-8 (relative) or the loss by
+   < 1e-10 (relative).
+
+Uncertainty (Laplace): Cov(u) = s^2 (J^T J)^-1 at the optimum, s^2 = chi^2 / (N - p) (the measured
+scatter should make s^2 ~ 1; a larger value means misfit and widens the intervals honestly);
+95 % intervals u +- 1.96 sd mapped through T. Bootstrap (option): the fit is repeated on B resamples
+of the trials within each slip level, all B fits in one batched computation; intervals are the
+2.5 / 97.5 % percentiles.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from rcast_jax.fitting.data import FitData
+from rcast_jax.fitting.space import Space
+
+
+@dataclasses.dataclass(frozen=True)
+class FitSettings:
+    starts: int = 8
+    start_spread: float = 0.5     # std of the start offsets in u
+    adam_lr: float = 0.05
+    adam_chunk: int = 25
+    adam_max_chunks: int = 12
+    rtol: float = 1e-4            # Adam is the global phase; LM converges the chosen start
+    lm_iters: int = 60
+    seed: int = 0
+
+
+def residuals(model, space: Space, base, data: FitData, u):
+    """Scaled residuals (R*3,) at u (zero where not measured or padded)."""
+    y = model(space.to_physical(u), data, base)  # (R, 3)
+    w = data.mask * data.row_mask[:, None]
+    return (((y - data.meas) / data.scale[None, :]) * w).reshape(-1)
+
+
+def _loss(model, space, base, data, u):
+    return 0.5 * jnp.sum(residuals(model, space, base, data, u) ** 2)
+
+
+def _adam(settings: FitSettings):
+    return optax.adam(settings.adam_lr)
+
+
+@functools.partial(jax.jit, static_argnames=("model", "space", "settings"))
+def _adam_init(model, space, settings, u0s):
+    return jax.vmap(_adam(settings).init)(u0s)
+
+
+@functools.partial(jax.jit, static_argnames=("model", "space", "settings"))
+def _adam_chunk(model, space, settings, base, data, u, st):
+    """``settings.adam_chunk`` Adam iterations for every start (vmapped); returns (u, state, losses)."""
+    opt = _adam(settings)
+    vg = jax.value_and_grad(lambda uu: _loss(model, space, base, data, uu))
+
+    def step(carry, _):
+        uu, ss = carry
+        val, g = vg(uu)
+        g = jnp.where(jnp.isfinite(g), g, 0.0)  # guard: a start in an unphysical corner
+        upd, ss = opt.update(g, ss)
+        return (optax.apply_updates(uu, upd), ss), val
+
+    def run(uu, ss):
+        (uu, ss), vals = jax.lax.scan(step, (uu, ss), None, length=settings.adam_chunk)
+        return uu, ss, vals[-1]
+
+    return jax.vmap(run)(u, st)
+
+
+@functools.partial(jax.jit, static_argnames=("model", "space"))
+def _losses(model, space, base, data, u):
+    return jax.vmap(lambda uu: _loss(model, space, base, data, uu))(u)
+
+
+def levenberg_marquardt(res, u0, iters: int, lam0: float = 1e-3):
+    """Fixed-count LM (vmappable): returns (u, loss, converged flag, iterations used)."""
+    jac = jax.jacfwd(res)
+
+    def body(carry, _):
+        u, lam, f, done, used = carry
+        r = res(u)
+        J = jac(u)
+        A = J.T @ J
+        g = J.T @ r
+        step = -jnp.linalg.solve(A + lam * jnp.diag(jnp.diag(A) + 1e-12), g)
+        u_new = u + step
+        f_new = 0.5 * jnp.sum(res(u_new) ** 2)
+        better = jnp.isfinite(f_new) & (f_new < f)
+        small = (jnp.linalg.norm(step) <= 1e-8 * (1.0 + jnp.linalg.norm(u))) | (
+            jnp.abs(f - f_new) <= 1e-10 * (1.0 + f))
+        u = jnp.where(better & ~done, u_new, u)
+        lam = jnp.where(better, lam * 0.3, lam * 10.0)
+        f = jnp.where(better & ~done, f_new, f)
+        used = used + jnp.where(done, 0, 1)
+        done = done | (better & small) | (lam > 1e10)
+        return (u, lam, f, done, used), None
+
+    f0 = 0.5 * jnp.sum(res(u0) ** 2)
+    (u, lam, f, done, used), _ = jax.lax.scan(body, (u0, jnp.asarray(lam0), f0, jnp.asarray(False), 0), None,
+                                              length=iters)
+    return u, f, done, used
+
+
+def laplace(res, u, n_obs, p):
+    J = jax.jacfwd(res)(u)
+    r = res(u)
+    chi2 = jnp.sum(r ** 2)
+    dof = jnp.maximum(n_obs - p, 1)
+    s2 = chi2 / dof
+    A = J.T @ J
+    cov = s2 * jnp.linalg.pinv(A, rtol=1e-12)
+    return cov, s2, chi2, A
+
+
+@functools.partial(jax.jit, static_argnames=("model", "space", "iters"))
+def _polish(model, space, iters, base, data, u0):
+    res = lambda uu: residuals(model, space, base, data, uu)  # noqa: E731
+    u, f, done, used = levenberg_marquardt(res, u0, iters)
+    n_obs = jnp.sum(data.mask * data.row_mask[:, None])
+    cov, s2, chi2, A = laplace(res, u, n_obs, len(space.names))
+    return u, f, done, used, cov, s2, chi2, A
+
+
+@dataclasses.dataclass
+class FitOutcome:
+    u: np.ndarray
+    loss: float
+    cov: np.ndarray
+    s2: float
+    chi2: float
+    fisher: np.ndarray
+    lm_converged: bool
+    lm_iterations: int
+    adam_history: list
+    start_losses: np.ndarray
+
+
+def start_points(space: Space, u_init, settings: FitSettings):
+    rng = np.random.default_rng(settings.seed)
+    offsets = rng.standard_normal((settings.starts, len(space.names))) * settings.start_spread
+    offsets[0] = 0.0  # the initial soil itself is always one start
+    return jnp.asarray(np.asarray(u_init)[None, :] + offsets)
+
+
+def fit(model, space: Space, base, data: FitData, u_init, settings: FitSettings = FitSettings(),
+        progress=None) -> FitOutcome:
+    """Fit one data set: multi-start Adam (stops when no start improves by ``rtol`` over a chunk), then LM
+    from the best start, with the Laplace covariance."""
+    u = start_points(space, u_init, settings)
+    st = _adam_init(model, space, settings, u)
+    history, prev = [], None
+    for k in range(settings.adam_max_chunks):
+        u, st, last = _adam_chunk(model, space, settings, base, data, u, st)
+        last = np.asarray(last)
+        history.append(last)
+        if progress is not None:
+            progress(k + 1, settings.adam_max_chunks)
+        if prev is not None and np.all(np.abs(prev - last) <= settings.rtol * np.maximum(np.abs(last), 1e-12)):
+            break
+        prev = last
+    if progress is not None:
+        progress(settings.adam_max_chunks, settings.adam_max_chunks)
+    losses = np.asarray(_losses(model, space, base, data, u))
+    best = int(np.nanargmin(np.where(np.isfinite(losses), losses, np.inf)))
+    ub, f, done, used, cov, s2, chi2, A = _polish(model, space, settings.lm_iters, base, data, u[best])
+    return FitOutcome(u=np.asarray(ub), loss=float(f), cov=np.asarray(cov), s2=float(s2), chi2=float(chi2),
+                      fisher=np.asarray(A), lm_converged=bool(done), lm_iterations=int(used), adam_history=history,
+                      start_losses=losses)
+
+
+@functools.partial(jax.jit, static_argnames=("model", "space", "settings"))
+def _fit_many(model, space, settings, base, batch, u0s):
+    opt = _adam(settings)
+    n_adam = settings.adam_chunk * settings.adam_max_chunks
+
+    def one(data):
+        res = lambda uu: residuals(model, space, base, data, uu)  # noqa: E731
+        vg = jax.value_and_grad(lambda uu: 0.5 * jnp.sum(res(uu) ** 2))
+
+        def step(carry, _):
+            uu, ss = carry
+            val, g = vg(uu)
+            g = jnp.where(jnp.isfinite(g), g, 0.0)
+            upd, ss = opt.update(g, ss)
+            return (optax.apply_updates(uu, upd), ss), val
+
+        def run_start(u0):
+            (uu, _), _ = jax.lax.scan(step, (u0, opt.init(u0)), None, length=n_adam)
+            return uu, 0.5 * jnp.sum(res(uu) ** 2)
+
+        us, ls = jax.vmap(run_start)(u0s)
+        ls = jnp.where(jnp.isfinite(ls), ls, jnp.inf)
+        u, f, done, _ = levenberg_marquardt(res, us[jnp.argmin(ls)], settings.lm_iters)
+        n_obs = jnp.sum(data.mask * data.row_mask[:, None])
+        cov, s2, _, _ = laplace(res, u, n_obs, len(space.names))
+        return u, f, cov, s2, done
+
+    return jax.vmap(one)(batch)
+
+
+def fit_many(model, space: Space, base, batch: FitData, u_init, settings: FitSettings = FitSettings()):
+    """Fit B data sets at once: one compiled, vmapped computation with fixed iteration counts
+    (``adam_chunk * adam_max_chunks`` Adam steps per start, then ``lm_iters`` LM steps).
+
+    ``batch``: FitData with a leading axis B (pad rows with :func:`rcast_jax.fitting.data.pad`).
+    Returns numpy (u (B, p), loss (B,), cov (B, p, p), s2 (B,), lm_converged (B,)).
+    """
+    out = _fit_many(model, space, settings, base, batch, start_points(space, u_init, settings))
+    return tuple(np.asarray(o) for o in out)
+
+
+def intervals_from_cov(space: Space, u: np.ndarray, cov: np.ndarray, z: float = 1.959963984540054):
+    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    lo = space.to_physical(jnp.asarray(u - z * sd))
+    hi = space.to_physical(jnp.asarray(u + z * sd))
+    return {n: [float(min(lo[n], hi[n])), float(max(lo[n], hi[n]))] for n in space.names}, sd
+
+
+def correlation(cov: np.ndarray) -> np.ndarray:
+    sd = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
+    c = cov / np.outer(sd, sd)
+    return np.clip(c, -1.0, 1.0)
+
+
+def z975() -> float:
+    return 1.959963984540054
+

@@ -1,0 +1,135 @@
+"""Soil fitting: synthetic recovery (20 seeds, batched), identifiability handling, both evaluation paths,
+the CLI report, real data."""
+from __future__ import annotations
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from rcast_jax.cli.main import main as rcast
+from rcast_jax.fitting import FitSettings, engine, fit_dataset, synthetic
+from rcast_jax.fitting.api import _predict
+from rcast_jax.fitting.data import pad, prepare
+from rcast_jax.fitting.models import SteadyModel
+from rcast_jax.fitting.space import Space, transform_for
+from rcast_jax.terramechanics import load_soil, make_wheel
+from rcast_jax.wheeldata import write_csv
+
+RANK_PROMOTION = "allow"  # the dynamic path steps MJX
+FREE = ("n", "k_phi", "cohesion", "friction_angle_deg", "shear_modulus")
+LOADS, SLIPS = [20.0, 40.0, 80.0], [0.05, 0.1, 0.2, 0.3, 0.45, 0.6, 0.75]
+NOISE = synthetic.DEFAULT_NOISE
+
+
+@pytest.mark.parametrize("name", list(FREE) + ["k_c", "theta_m_c1", "slip_sinkage_n1", "grouser_efficiency"])
+def test_transforms_round_trip(name):
+    t = transform_for(name)
+    x = {"n": 0.9, "k_phi": 2e6, "cohesion": 800.0, "friction_angle_deg": 33.0, "shear_modulus": 0.02,
+         "k_c": 3000.0, "theta_m_c1": 0.4, "slip_sinkage_n1": 0.7, "grouser_efficiency": 1.3}[name]
+    assert float(t.forward(t.inverse(x))) == pytest.approx(x, rel=1e-10)
+
+
+@pytest.mark.slow
+def test_synthetic_recovery_twenty_seeds_batched():
+    """Issue: the true values lie inside the 95 % intervals in >= 17 of 20 seeds for every identifiable
+    parameter, and the residual RMSE is within 20 % of the noise level. All 20 fits run as one batch."""
+    true, init = load_soil("lete_sand"), load_soil("dry_sand")
+    wheels = [("w", make_wheel(0.1, 0.06))]
+    datas = [prepare(synthetic.make_dataset(true, wheels, LOADS, SLIPS, seed=s))[0] for s in range(20)]
+    batch = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *datas)
+    space = Space(FREE)
+    u0 = space.from_physical({n: float(init.get(n)) for n in FREE})
+    u, loss, cov, s2, done = engine.fit_many(SteadyModel(), space, init, batch, u0,
+                                             FitSettings(starts=4, adam_max_chunks=6))
+    assert np.all(done)
+    hits = {n: 0 for n in FREE}
+    rmse = []
+    for b in range(20):
+        iv, _ = engine.intervals_from_cov(space, u[b], cov[b])
+        for n in FREE:
+            hits[n] += iv[n][0] <= float(true.get(n)) <= iv[n][1]
+        data = datas[b]
+        y = np.asarray(_predict(SteadyModel(), space, init, data, jnp.asarray(u[b])))
+        rmse.append(np.sqrt(np.mean((y - np.asarray(data.meas)) ** 2, axis=0)))
+    assert all(h >= 17 for h in hits.values()), hits
+    ratio = np.mean(rmse, axis=0) / np.asarray(NOISE)
+    assert np.all(np.abs(ratio - 1.0) <= 0.2), ratio
+
+
+def test_single_width_combines_k_c_and_k_phi():
+    true = load_soil("lete_sand")
+    ds = synthetic.make_dataset(true, [("w", make_wheel(0.1, 0.06))], [30.0, 60.0], [0.1, 0.3, 0.6], seed=0)
+    rep = fit_dataset(ds, true, free=["k_c", "k_phi", "friction_angle_deg"], settings=FitSettings(starts=2))
+    assert "k_c" not in rep.free and "k_phi" in rep.free
+    assert any("not separable from one wheel width" in n for n in rep.notes)
+    assert rep.fixed["k_c"] == float(true.k_c)
+    # with two widths both moduli are free
+    ds2 = synthetic.make_dataset(true, [("a", make_wheel(0.1, 0.04)), ("b", make_wheel(0.1, 0.12))], [30.0, 60.0],
+                                 [0.1, 0.3, 0.6], seed=0)
+    rep2 = fit_dataset(ds2, true, free=["k_c", "k_phi", "friction_angle_deg"], settings=FitSettings(starts=2))
+    assert "k_c" in rep2.free
+
+
+@pytest.mark.slow
+def test_dynamic_and_steady_fits_agree():
+    """Two free parameters fitted through the differentiable MJX testbed rollout and through the steady path."""
+    true = load_soil("lete_sand")
+    init = true.set(k_phi=true.k_phi * 0.6, friction_angle_deg=true.friction_angle_deg * 0.85)
+    ds = synthetic.make_dataset(true, [("w", make_wheel(0.1, 0.06))], [40.0], [0.15, 0.6], trials=3, seed=3)
+    free = ["k_phi", "friction_angle_deg"]
+    st = fit_dataset(ds, init, free=free, mode="steady", settings=FitSettings(starts=2))
+    dy = fit_dataset(ds, init, free=free, mode="dynamic", settings=FitSettings(starts=1), dynamic_duration=1.5,
+                     dynamic_average=0.5)
+    assert st.converged and dy.converged
+    for n in free:
+        # both paths share the force function; the rollout's window mean equals the steady state to ~1e-9
+        assert dy.params[n] == pytest.approx(st.params[n], rel=1e-5), n
+        assert dy.intervals[n] == pytest.approx(st.intervals[n], rel=1e-4), n
+
+
+def test_fit_soil_cli_report(tmp_path):
+    true = load_soil("hit_lss1")
+    ds = synthetic.make_dataset(true, [("w", make_wheel(0.15, 0.1, 12, 0.008))], [40.0, 90.0], [0.1, 0.5],
+                                trials=2, seed=1, noise=(0.5, 0.05, 0.0005))
+    csv = write_csv(tmp_path / "data.csv", ds)
+    out = tmp_path / "fit"
+    code = rcast(["fit-soil", str(csv), "--soil-init", "dry_sand", "--free", "k_phi,friction_angle_deg,cohesion",
+                  "--effects", "grouser_thrust", "--starts", "1", "--bootstrap", "3", "--out", str(out)])
+    assert code == 0
+    rep = json.loads((out / "fit.json").read_text())
+    for key in ("params", "intervals", "rmse", "inside_ci_fraction", "correlation", "provenance"):
+        assert key in rep
+    for q in ("drawbar_pull_N", "torque_Nm", "sinkage_m"):
+        assert q in rep["rmse"] and q in rep["inside_ci_fraction"]
+    assert set(rep["free"]) == {"k_phi", "friction_angle_deg", "cohesion", "grouser_efficiency"}
+    assert set(rep["bootstrap_intervals"]) == set(rep["free"])
+    assert (out / "fit.png").stat().st_size > 20_000
+
+
+def test_fit_many_pads_uneven_data_sets():
+    true = load_soil("lete_sand")
+    a = prepare(synthetic.make_dataset(true, [("w", make_wheel(0.1, 0.06))], [40.0], [0.2, 0.5], seed=0))[0]
+    b = prepare(synthetic.make_dataset(true, [("w", make_wheel(0.1, 0.06))], [40.0], [0.2, 0.4, 0.6], seed=1))[0]
+    rows = max(a.radius.shape[0], b.radius.shape[0])
+    batch = jax.tree_util.tree_map(lambda *x: jnp.stack(x), pad(a, rows), pad(b, rows))
+    space = Space(("k_phi", "friction_angle_deg"))
+    u, loss, cov, s2, done = engine.fit_many(SteadyModel(), space, true, batch,
+                                             space.from_physical({"k_phi": 4e6, "friction_angle_deg": 28.0}),
+                                             FitSettings(starts=2, adam_max_chunks=4))
+    assert np.all(np.isfinite(u)) and np.all(done)
+
+
+def test_real_cmu_wheels_fit(shared_data, tmp_path):
+    """The CMU smooth and grousered wheels (slip angle 0) are fitted; scores are finite (committed
+    results and their discussion: results/fit/)."""
+    from rcast_jax.wheeldata import load_cmu
+    base = shared_data / "cmu-3d-terramechanics"
+    for wheel, effects, gc in (("smooth", (), None), ("grouser", ("grouser_thrust",), 30.0)):
+        ds = load_cmu(base / f"all_{wheel}_data.csv", wheel)
+        rep = fit_dataset(ds, load_soil("cmu_sand"), effects=effects, grouser_count=gc,
+                          settings=FitSettings(starts=2, adam_max_chunks=4))
+        assert np.isfinite(rep.rmse["drawbar_pull_N"]) and np.isfinite(rep.rmse["sinkage_m"])
+        assert rep.rmse["torque_Nm"] is None  # the CMU files carry no torque
