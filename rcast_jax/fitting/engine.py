@@ -88,17 +88,22 @@ def _losses(model, space, base, data, u):
     return jax.vmap(lambda uu: _loss(model, space, base, data, uu))(u)
 
 
-def levenberg_marquardt(res, u0, iters: int, lam0: float = 1e-3):
-    """Fixed-count LM (vmappable): returns (u, loss, converged flag, iterations used)."""
+def levenberg_marquardt(res, u0, iters: int, lam0: float = 1e-3, free_mask=None):
+    """Fixed-count LM (vmappable): returns (u, loss, converged flag, iterations used).
+
+    ``free_mask`` (p,) of 0/1: directions with 0 are held (identity rows in the normal equations).
+    """
     jac = jax.jacfwd(res)
+    mask = jnp.ones_like(u0) if free_mask is None else free_mask
 
     def body(carry, _):
         u, lam, f, done, used = carry
         r = res(u)
-        J = jac(u)
+        J = jac(u) * mask[None, :]
         A = J.T @ J
         g = J.T @ r
-        step = -jnp.linalg.solve(A + lam * jnp.diag(jnp.diag(A) + 1e-12), g)
+        A = A + jnp.diag(1.0 - mask)
+        step = -jnp.linalg.solve(A + lam * jnp.diag(jnp.diag(A) + 1e-12), g) * mask
         u_new = u + step
         f_new = 0.5 * jnp.sum(res(u_new) ** 2)
         better = jnp.isfinite(f_new) & (f_new < f)

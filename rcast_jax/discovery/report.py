@@ -1,0 +1,159 @@
+"""discovery.json, report.html (self-contained) and report.md with residual plots and the candidate ranking."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from rcast_jax.discovery.workflow import QUANTITIES, DiscoveryResult
+from rcast_jax.io import write_json
+from rcast_jax.reports import html as html_lib
+from rcast_jax.reports.figures import _plt, save
+from rcast_jax.terramechanics import ModelSpec, Wheel, steady_state
+from rcast_jax.wheeldata import WheelDataset
+
+LABELS = {"drawbar_pull_N": "drawbar pull", "torque_Nm": "torque", "sinkage_m": "sinkage"}
+
+
+def _residual_figure(ds: WheelDataset, res: DiscoveryResult, path: Path, meta):
+    plt = _plt()
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.4), sharex=True)
+    wheels = sorted(set(ds.wheel_id))
+    for row, (r, label) in enumerate(((res.residuals_before, "before"), (res.residuals_after, "after"))):
+        for qi, q in enumerate(QUANTITIES):
+            ax = axes[row, qi]
+            for w in wheels:
+                sel = ds.wheel_id == w
+                ax.scatter(ds.slip[sel], r[sel, qi], s=12, label=w)
+            ax.axhline(0, color="k", lw=0.8)
+            for lim in (-2, 2):
+                ax.axhline(lim, color="0.6", ls="--", lw=0.7)
+            ax.set_title(f"{LABELS[q]} residuals, {label}")
+            ax.grid(alpha=0.3)
+            if qi == 0:
+                ax.set_ylabel("(model - data) / noise scale")
+            if row == 1:
+                ax.set_xlabel("slip [-]")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    return save(fig, path, meta)
+
+
+def _ranking_figure(res: DiscoveryResult, path: Path, meta):
+    plt = _plt()
+    its = sorted({c["iteration"] for c in res.candidates})
+    fig, axes = plt.subplots(1, max(len(its), 1), figsize=(4.2 * max(len(its), 1), 3.4), squeeze=False)
+    for ax, it in zip(axes[0], its):
+        cs = [c for c in res.candidates if c["iteration"] == it]
+        cs.sort(key=lambda c: -c["cv_gain"])
+        ax.barh([c["name"] for c in cs], [100 * c["cv_gain"] for c in cs],
+                color=["tab:green" if c["accepted"] else "0.6" for c in cs])
+        ax.axvline(0, color="k", lw=0.8)
+        ax.invert_yaxis()
+        ax.set_xlabel("held-out improvement [%]")
+        ax.set_title(f"iteration {it}")
+    fig.tight_layout()
+    return save(fig, path, meta)
+
+
+def _curves_figure(ds: WheelDataset, res: DiscoveryResult, path: Path, meta):
+    from rcast_jax.fitting.data import slip_levels
+    from rcast_jax.terramechanics import effect_names
+    plt = _plt()
+    levels = slip_levels(ds)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    spec = ModelSpec(effects=effect_names())
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for gi, g in enumerate(sorted(set(levels.group_of))):
+        c = colors[gi % len(colors)]
+        li = np.flatnonzero(levels.group_of == g)
+        rows = np.flatnonzero(np.isin(levels.index, li))
+        i0 = rows[0]
+        load = float(np.mean(ds.vertical_load_N[rows]))
+        gc = ds.grouser_count[i0]
+        wheel = Wheel(radius=jnp.asarray(ds.radius_m[i0]), width=jnp.asarray(ds.width_m[i0]),
+                      grouser_count=jnp.asarray(0.0 if np.isnan(gc) else gc),
+                      grouser_height=jnp.asarray(np.nan_to_num(ds.grouser_height_m[i0])))
+        slips = jnp.linspace(float(ds.slip[rows].min()), min(float(ds.slip[rows].max()), 0.999), 40)
+        for soil, ls in ((res.soil_before, ":"), (res.soil_after, "-")):
+            f = jax.jit(jax.vmap(lambda s: steady_state(soil, wheel, load, s, 0.0, spec)))(slips)
+            for ax, y in zip(axes, (f.drawbar_pull, f.torque, f.sinkage * 1e3)):
+                ax.plot(slips, y, ls, color=c)
+        for ax, q, sc in zip(axes, QUANTITIES, (1, 1, 1e3)):
+            ax.plot(ds.slip[rows], getattr(ds, q)[rows] * sc, "o", ms=3, color=c,
+                    label=f"{ds.wheel_id[i0]}, {load:.3g} N")
+    for ax, yl in zip(axes, ("drawbar pull [N]", "torque [N m]", "sinkage [mm]")):
+        ax.set_xlabel("slip [-]")
+        ax.set_ylabel(yl)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, title="dotted: before, solid: after", title_fontsize=7)
+    fig.tight_layout()
+    return save(fig, path, meta)
+
+
+def write(res: DiscoveryResult, ds: WheelDataset, out: Path, meta: dict) -> None:
+    out = Path(out)
+    write_json(out / "discovery.json", res.to_json(), meta=meta)
+    figs = {"residuals": _residual_figure(ds, res, out / "residuals.png", meta),
+            "ranking": _ranking_figure(res, out / "candidates.png", meta),
+            "curves": _curves_figure(ds, res, out / "curves.png", meta)}
+    sel = ", ".join(res.selected_effects) or "none"
+    blocks = [
+        ("h1", "Discovery report"),
+        ("p", f"Data: {ds.source} ({len(ds)} trials, wheels: {', '.join(sorted(set(ds.wheel_id)))}). "
+              f"Effects named and added, in order: {sel}."),
+        ("p", f"Gap on held-out conditions: {res.gap_before:.3g} before, {res.gap_after:.3g} after. "
+              f"Metric: {res.gap_metric}."),
+        ("table", (["quantity", "held-out RMS before", "held-out RMS after"],
+                   [[LABELS[q], res.gap_before_by_quantity[q], res.gap_after_by_quantity[q]] for q in QUANTITIES])),
+        ("h2", "1. Numerics first"),
+        ("p", "Predictions at the production quadrature order against a 4x finer one, and the steady-state load "
+              "balance, at the base fit; errors are divided by the measurement noise scale. "
+              + ("Numerical error is negligible: the gap is not numerics." if res.numerics["ok"]
+                 else "WARNING: numerical error is not negligible.")),
+        ("table", (["check", "value"], [[k, v] for k, v in _flat(res.numerics).items()])),
+        ("h2", "2. Residual diagnostics (before / after)"),
+        ("p", "Lack-of-fit F test: scatter of the slip-level means about the model against the trial scatter "
+              "within levels (p < 0.01: structure beyond noise). Slope tests: residuals against slip, load, "
+              "grouser count and sinkage (two-sided p)."),
+        ("table", (["quantity", "F before", "p before", "F after", "p after", "worst trend before (p)"],
+                   [_diag_row(q, res) for q in QUANTITIES])),
+        ("img", figs["residuals"]),
+        ("h2", "3. Candidates"),
+        ("p", "Each candidate is refitted with the current model and scored on held-out slip levels; accepted "
+              "only if the improvement is significant and at least 5 %, BIC drops by more than 10, and its "
+              "parameters are plausible and identifiable."),
+        ("table", (["iteration", "effect", "held-out gain", "p", "dBIC", "parameters", "accepted", "why not"],
+                   [[c["iteration"], c["name"], f"{100 * c['cv_gain']:.1f} %", c["p_value"], c["delta_bic"],
+                     ", ".join(f"{k} = {v:.3g}" for k, v in c["params"].items()), "yes" if c["accepted"] else "no",
+                     "; ".join(c["reasons"])] for c in res.candidates])),
+        ("img", figs["ranking"]),
+        ("h2", "4. Data and model, before and after"),
+        ("img", figs["curves"]),
+        ("table", (["parameter", "before", "after"],
+                   [[k, res.params_before.get(k, float("nan")), v] for k, v in res.params_after.items()])),
+        ("p", "Notes: " + ("; ".join(res.notes) if res.notes else "none")),
+    ]
+    html_lib.write(out, "report", "rcast discovery report", blocks)
+
+
+def _flat(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _diag_row(q, res):
+    b, a = res.diagnostics_before.get(q), res.diagnostics_after.get(q)
+    if not b:
+        return [LABELS[q], "-", "-", "-", "-", "not measured"]
+    worst = min(b["trends"].items(), key=lambda kv: kv[1]["p"] if kv[1]["p"] == kv[1]["p"] else 1.0)
+    return [LABELS[q], b.get("lack_of_fit_F", float("nan")), b.get("lack_of_fit_p", float("nan")),
+            a.get("lack_of_fit_F", float("nan")) if a else "-", a.get("lack_of_fit_p", float("nan")) if a else "-",
+            f"{worst[0]} ({worst[1]['p']:.2g})"]

@@ -1,0 +1,501 @@
+"""Discovery: find where simulation and measurement disagree, name the missing effect, add it, repeat.
+
+Steps (``rcast discover``):
+
+a. numerics first: at the base fit, predictions with the production quadrature order are compared with
+   a 4x finer one, and the steady-state load balance residual is checked; both are reported relative to
+   the measurement noise, so numerical error is never mistaken for missing physics;
+b. fit the base model (multi-start Adam + Levenberg-Marquardt, :mod:`rcast_jax.fitting`);
+c. residual diagnostics: standardised residuals against slip, load, grouser count and sinkage (slope
+   tests), and a lack-of-fit F test per quantity (scatter of the slip-level means about the model against
+   the trial scatter within levels: the measured noise model);
+d. every candidate effect of the registry is refitted with the current model and scored by
+   cross-validation that holds out whole slip levels (or loads, or wheels) and by BIC;
+e. a candidate is accepted only if (1) its held-out improvement is significant (one-sided paired t test
+   over the held-out levels, p < ``p_value``) and at least ``min_gain`` relative, (2) BIC drops by more than
+   ``bic_drop``, (3) its parameters are physically plausible (inside their ranges, not on a limit) and
+   identifiable (the 95 % interval of each excludes 0, the "off" value; no correlation above 0.9999);
+   the best accepted candidate is added and the loop repeats until nothing more is accepted;
+f. the gap before and after: the RMS standardised residual on held-out slip levels (1 = noise level).
+
+Efficiency: every model in the loop is the full model (all effects compiled in) with the effects that
+are off held at their parameter value 0, which is exactly the base model (each effect vanishes with its
+parameter, tested). So one compiled program fits every candidate, fold and data set: a batch of
+Levenberg-Marquardt fits warm-started from the current optimum (vmapped), with per-fit masks.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from rcast_jax.discovery import stats
+from rcast_jax.fitting import engine
+from rcast_jax.fitting.api import DEFAULT_FREE
+from rcast_jax.fitting.data import FitData, Levels, prepare
+from rcast_jax.fitting.models import SteadyModel
+from rcast_jax.fitting.space import Space
+from rcast_jax.terramechanics import ModelSpec, Soil
+from rcast_jax.terramechanics import effects as effects_lib
+from rcast_jax.wheeldata import MEASURED_COLUMNS, WheelDataset
+
+QUANTITIES = MEASURED_COLUMNS
+
+
+@dataclasses.dataclass(frozen=True)
+class DiscoverySettings:
+    base_free: tuple = DEFAULT_FREE
+    cv_by: str = "slip"            # 'slip' | 'load' | 'wheel': what a fold holds out
+    max_folds: int = 6
+    lm_iters: int = 20            # warm-started fits converge in a few steps
+    p_value: float = 0.05
+    min_gain: float = 0.05         # relative held-out improvement at least this
+    bic_drop: float = 10.0         # "very strong" evidence (Kass & Raftery 1995)
+    quad_check_order: int = 64
+    fit: engine.FitSettings = engine.FitSettings(starts=4, adam_max_chunks=4)
+
+
+def _all_effect_params():
+    names, owner = [], {}
+    for e in effects_lib.registry().values():
+        for p in e.params:
+            names.append(p.name)
+            owner[p.name] = e.name
+    return names, owner
+
+
+@dataclasses.dataclass(frozen=True)
+class _Problem:
+    """Static description shared by every fit of one discovery run."""
+
+    model: SteadyModel
+    space: Space
+    owner: tuple  # per parameter: effect name or '' for base parameters
+
+
+def make_problem(base_free) -> _Problem:
+    eff_names, owner = _all_effect_params()
+    names = tuple(base_free) + tuple(eff_names)
+    return _Problem(model=SteadyModel(ModelSpec(effects=effects_lib.effect_names())), space=Space(names),
+                    owner=tuple(owner.get(n, "") for n in names))
+
+
+def _physical(problem: _Problem, u, mask, fixed):
+    phys = problem.space.to_physical(u)
+    return {n: jnp.where(mask[i] > 0, phys[n], fixed[i]) for i, n in enumerate(problem.space.names)}
+
+
+def _residuals(problem: _Problem, base, data: FitData, u, mask, fixed):
+    y = problem.model(_physical(problem, u, mask, fixed), data, base)
+    w = data.mask * data.row_mask[:, None]
+    return ((y - data.meas) / data.scale[None, :]) * w
+
+
+@functools.partial(jax.jit, static_argnames=("problem", "iters"))
+def _lm_batch(problem, iters, base, data_b, u0_b, mask_b, fixed_b):
+    """B warm-started LM fits (each with its own training rows and free mask)."""
+    def one(data, u0, mask, fixed):
+        res = lambda uu: _residuals(problem, base, data, uu, mask, fixed).reshape(-1)  # noqa: E731
+        u, f, done, _ = engine.levenberg_marquardt(res, u0, iters, free_mask=mask)
+        J = jax.jacfwd(res)(u) * mask[None, :]
+        return u, f, done, J.T @ J, jnp.sum(res(u) ** 2)
+    return jax.vmap(one)(data_b, u0_b, mask_b, fixed_b)
+
+
+@functools.partial(jax.jit, static_argnames=("problem",))
+def _all_residuals(problem, base, data_b, u_b, mask_b, fixed_b):
+    """Residuals of every row (the held-out ones too: row_mask = 1 everywhere)."""
+    def one(data, u, mask, fixed):
+        full = data.replace(row_mask=jnp.ones_like(data.row_mask))
+        return _residuals(problem, base, full, u, mask, fixed)
+    return jax.vmap(one)(data_b, u_b, mask_b, fixed_b)
+
+
+@dataclasses.dataclass
+class Candidate:
+    iteration: int
+    name: str
+    cv_score: float          # mean held-out standardised squared residual
+    cv_gain: float           # relative improvement over the current model
+    p_value: float
+    delta_bic: float
+    params: dict
+    intervals: dict
+    plausible: bool
+    identifiable: bool
+    accepted: bool
+    reasons: list
+
+
+@dataclasses.dataclass
+class DiscoveryResult:
+    selected_effects: list
+    gap_before: float
+    gap_after: float
+    gap_metric: str
+    gap_before_by_quantity: dict
+    gap_after_by_quantity: dict
+    candidates: list
+    numerics: dict
+    diagnostics_before: dict
+    diagnostics_after: dict
+    params_before: dict
+    params_after: dict
+    folds: int
+    cv_by: str
+    wall_time_s: float
+    notes: list
+    residuals_before: np.ndarray = dataclasses.field(repr=False, default=None)
+    residuals_after: np.ndarray = dataclasses.field(repr=False, default=None)
+    soil_before: Soil = dataclasses.field(repr=False, default=None)
+    soil_after: Soil = dataclasses.field(repr=False, default=None)
+
+    def to_json(self) -> dict:
+        d = {k: v for k, v in dataclasses.asdict(self).items()
+             if k not in ("residuals_before", "residuals_after", "soil_before", "soil_after")}
+        return d
+
+
+def _folds(ds: WheelDataset, levels: Levels, by: str, max_folds: int) -> list[np.ndarray]:
+    """Row masks of the training sets; each fold holds out whole slip levels / load groups / wheels."""
+    if by == "slip":
+        keys = np.arange(len(levels))
+        order = np.argsort(levels.slip)
+        groups = [keys[order[i::min(max_folds, len(keys))]] for i in range(min(max_folds, len(keys)))]
+        held = [np.isin(levels.index, g) for g in groups]
+    elif by == "load":
+        gs = np.unique(levels.group_of)
+        held = [np.isin(levels.index, np.flatnonzero(levels.group_of == g)) for g in gs]
+    elif by == "wheel":
+        held = [ds.wheel_id == w for w in np.unique(ds.wheel_id)]
+    else:
+        raise ValueError(f"cv_by must be slip, load or wheel, not {by!r}")
+    if len(held) < 2:
+        raise ValueError(f"cross-validation by {by} needs at least two groups; the data have {len(held)}")
+    return [~h for h in held]
+
+
+def numerics_check(problem: _Problem, base: Soil, data: FitData, u, mask, fixed, order: int) -> dict:
+    """Quadrature and steady-state convergence at the fitted parameters, relative to the noise scale."""
+    from rcast_jax.terramechanics import Wheel, forces_at_slip, steady_state
+    phys = _physical(problem, jnp.asarray(u), jnp.asarray(mask), jnp.asarray(fixed))
+    soil = base.set(**phys)
+    spec = problem.model.spec
+    fine = dataclasses.replace(spec, quad_order=order)
+
+    def row(r, b, gc, gh, w, s):
+        wheel = Wheel(radius=r, width=b, grouser_count=gc, grouser_height=gh)
+        a = steady_state(soil, wheel, w, s, 0.0, spec)
+        f = forces_at_slip(soil, wheel, a.sinkage, s, 0.0, fine)
+        y_a = jnp.stack([a.drawbar_pull, a.torque, a.sinkage])
+        b_ = steady_state(soil, wheel, w, s, 0.0, fine)
+        y_b = jnp.stack([b_.drawbar_pull, b_.torque, b_.sinkage])
+        return y_a, y_b, jnp.abs(a.vertical_force - w) / w, jnp.abs(f.vertical_force - w) / w
+
+    ya, yb, bal, bal_fine = jax.jit(jax.vmap(row))(data.radius, data.width, data.grouser_count, data.grouser_height,
+                                                   data.load, data.slip)
+    err = np.max(np.abs(np.asarray(ya) - np.asarray(yb)), axis=0) / np.asarray(data.scale)
+    return {"quadrature_order": spec.quad_order, "reference_order": order,
+            "quadrature_error_over_noise": dict(zip(QUANTITIES, map(float, err))),
+            "load_balance_residual_max": float(np.max(np.asarray(bal))),
+            "load_balance_residual_at_reference_quadrature": float(np.max(np.asarray(bal_fine))),
+            "ok": bool(np.all(err < 1e-3) and float(np.max(np.asarray(bal))) < 1e-6)}
+
+
+def diagnostics(ds: WheelDataset, levels: Levels, r: np.ndarray, n_params: int, y_model: np.ndarray) -> dict:
+    """Residual structure: lack-of-fit F test per quantity and slope tests against slip, load, grousers,
+    sinkage. ``r``: (R, 3) standardised residuals (model - data)/sigma, NaN where not measured."""
+    out = {}
+    covariates = {"slip": ds.slip, "load": ds.vertical_load_N, "grouser_count": np.nan_to_num(ds.grouser_count),
+                  "sinkage": y_model[:, 2]}
+    for qi, q in enumerate(QUANTITIES):
+        rq = r[:, qi]
+        ok = ~np.isnan(rq)
+        if ok.sum() < 3:
+            out[q] = None
+            continue
+        ss_lof = ss_pe = 0.0
+        n_lev = n_rep = 0
+        for li in range(len(levels)):
+            x = rq[(levels.index == li) & ok]
+            if len(x) == 0:
+                continue
+            n_lev += 1
+            ss_lof += len(x) * float(np.mean(x)) ** 2
+            ss_pe += float(np.sum((x - np.mean(x)) ** 2))
+            n_rep += len(x) - 1
+        d1 = max(n_lev - n_params / len(QUANTITIES), 1.0)
+        entry = {"rms": float(np.sqrt(np.mean(rq[ok] ** 2))), "levels": n_lev}
+        if n_rep > 0 and ss_pe > 0:
+            f = (ss_lof / d1) / (ss_pe / n_rep)
+            entry.update(lack_of_fit_F=float(f), lack_of_fit_p=stats.f_sf(f, d1, n_rep))
+        trends = {}
+        for name, xcov in covariates.items():
+            b, p = stats.slope_test(np.asarray(xcov)[ok], rq[ok])
+            trends[name] = {"slope": b, "p": p}
+        entry["trends"] = trends
+        out[q] = entry
+    return out
+
+
+def _standardised(ds, data: FitData, r_scaled: np.ndarray) -> np.ndarray:
+    m = np.asarray(data.mask).astype(bool)
+    r = np.where(m, r_scaled, np.nan)
+    return r[: len(ds)]
+
+
+@dataclasses.dataclass
+class _Run:
+    """State of one data set's discovery."""
+
+    ds: WheelDataset
+    data: FitData
+    levels: Levels
+    folds: list
+    notes: list
+    active: list
+    base_effects: tuple
+    current: dict | None = None
+    before: dict | None = None
+    numerics: dict | None = None
+    candidates: list = dataclasses.field(default_factory=list)
+    done: bool = False
+
+
+def discover(ds: WheelDataset, soil_init: Soil, base_effects=(), settings: DiscoverySettings = DiscoverySettings(),
+             grouser_count=None, progress=None, log=None) -> DiscoveryResult:
+    """The discovery workflow on one data set (see the module docstring)."""
+    return discover_many([ds], soil_init, base_effects, settings, grouser_count, progress, log)[0]
+
+
+def discover_many(datasets, soil_init: Soil, base_effects=(), settings: DiscoverySettings = DiscoverySettings(),
+                  grouser_count=None, progress=None, log=None) -> list[DiscoveryResult]:
+    """Discovery on several data sets at once: every fit of an iteration (data set x model x fold) is one
+    batched, compiled call; each data set keeps its own accepted effects."""
+    from rcast_jax.fitting.data import pad
+
+    t0 = time.time()
+    log = log or (lambda *_: None)
+    problem = make_problem(settings.base_free)
+    names = problem.space.names
+    p = len(names)
+    effect_defaults = {prm.name: prm.default for e in effects_lib.registry().values() for prm in e.params}
+    base_effects = tuple(effects_lib.check_names(base_effects, "--base-effects"))
+    fixed = np.zeros(p)  # effects that are off sit at 0 (exactly the base model)
+
+    def mask_for(active):
+        return np.array([1.0 if (o == "" or o in active) else 0.0 for o in problem.owner])
+
+    prepared = [prepare(ds, grouser_count) for ds in datasets]
+    rows = max(fd.radius.shape[0] for fd, _, _ in prepared)
+    runs = []
+    for ds, (fd, lv, notes) in zip(datasets, prepared):
+        folds = _folds(ds, lv, settings.cv_by, settings.max_folds)
+        runs.append(_Run(ds=ds, data=pad(fd, rows), levels=lv, folds=folds, notes=list(notes),
+                         active=list(base_effects), base_effects=base_effects))
+
+    # b. base fits (multi-start Adam + LM), all data sets in one batch
+    base_space = Space(tuple(n for n, o in zip(names, problem.owner) if o == "" or o in base_effects))
+    base_model = SteadyModel(ModelSpec(effects=base_effects))
+    u0 = base_space.from_physical({n: float(soil_init.get(n)) if n in settings.base_free else effect_defaults[n]
+                                   for n in base_space.names})
+    log(f"fitting the base model to {len(runs)} data set(s)")
+    batch = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[r.data for r in runs])
+    u_base, *_ = engine.fit_many(base_model, base_space, soil_init, batch, u0, settings.fit)
+    start_u = []
+    for r, ub in zip(runs, u_base):
+        u = np.array([ub[base_space.names.index(n)] if n in base_space.names else
+                      problem.space.transforms[i].inverse(effect_defaults[n]) for i, n in enumerate(names)])
+        start_u.append(u)
+        # a. numerics (at the base fit)
+        r.numerics = numerics_check(problem, soil_init, r.data, u, mask_for(r.active), fixed,
+                                    settings.quad_check_order)
+        if not r.numerics["ok"]:
+            r.notes.append("numerical error is not negligible against the noise: " + str(r.numerics))
+
+    def fold_masks(r: _Run):
+        rm = np.asarray(r.data.row_mask)
+        out = [rm]
+        for f in r.folds:
+            m = np.zeros_like(rm)
+            m[: len(f)] = f
+            out.append(m * rm)
+        return out
+
+    def evaluate(jobs):
+        """jobs: list of (run, active set, start u). Returns one evaluation dict per job."""
+        items, spans = [], []
+        for r, act, u_start in jobs:
+            m = mask_for(act)
+            u0m = np.array(u_start, dtype=float).copy()
+            prev = mask_for(r.active)
+            for i, n in enumerate(names):
+                t = problem.space.transforms[i]
+                if m[i] > 0 and prev[i] == 0:
+                    u0m[i] = t.inverse(effect_defaults[n])
+                elif problem.owner[i] == "" and t.at_bound(u0m[i]):
+                    # a base parameter stuck on a range limit (the map is flat there, no gradient): restart it
+                    # from the initial soil so that the refit can leave the limit if the data allow
+                    u0m[i] = t.inverse(float(soil_init.get(n)))
+            fm = fold_masks(r)
+            spans.append((len(items), len(fm)))
+            items += [(r.data.replace(row_mask=jnp.asarray(f)), u0m, m) for f in fm]
+        data_b = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[it[0] for it in items])
+        u0_b = jnp.asarray(np.stack([it[1] for it in items]))
+        mask_b = jnp.asarray(np.stack([it[2] for it in items]))
+        fixed_b = jnp.asarray(np.tile(fixed, (len(items), 1)))
+        u, f, done, fisher, chi2 = _lm_batch(problem, settings.lm_iters, soil_init, data_b, u0_b, mask_b, fixed_b)
+        r_all = np.asarray(_all_residuals(problem, soil_init, data_b, u, mask_b, fixed_b))
+        out = []
+        for (r, act, _), (i0, k) in zip(jobs, spans):
+            n = len(r.ds)
+            meas_mask = np.asarray(r.data.mask)[:n].astype(bool)
+            held_levels, held_sq, by_q = [], [], [[], [], []]
+            for fi in range(1, k):
+                held = np.zeros(n, bool)
+                held[:] = ~r.folds[fi - 1]
+                rr = np.where(meas_mask, r_all[i0 + fi][:n], np.nan)
+                for li in np.unique(r.levels.index[held]):
+                    sel = r.levels.index == li
+                    held_levels.append(li)
+                    held_sq.append(np.nanmean(rr[sel] ** 2))
+                for qi in range(3):
+                    by_q[qi].extend(rr[held & meas_mask[:, qi], qi] ** 2)
+            order = np.argsort(held_levels)
+            per_level = np.asarray(held_sq)[order]
+            out.append({"active": act, "u": np.asarray(u[i0]), "chi2": float(chi2[i0]),
+                        "fisher": np.asarray(fisher[i0]), "mask": np.asarray(mask_b[i0]),
+                        "converged": bool(done[i0]), "cv_per_level": per_level, "cv": float(np.mean(per_level)),
+                        "cv_rms_by_quantity": {q: float(np.sqrt(np.mean(v))) if v else float("nan")
+                                               for q, v in zip(QUANTITIES, by_q)},
+                        "residuals": r_all[i0][:n]})
+        return out
+
+    for r, ev in zip(runs, evaluate([(r, r.active, u) for r, u in zip(runs, start_u)])):
+        r.current = r.before = ev
+    iteration = 0
+    n_obs = {id(r): float(np.sum(np.asarray(r.data.mask) * np.asarray(r.data.row_mask)[:, None])) for r in runs}
+    while any(not r.done for r in runs):
+        iteration += 1
+        jobs, owners = [], []
+        for r in runs:
+            if r.done:
+                continue
+            remaining = [e for e in effects_lib.effect_names() if e not in r.active]
+            if not remaining:
+                r.done = True
+                continue
+            for e in remaining:
+                jobs.append((r, r.active + [e], r.current["u"]))
+                owners.append((r, e))
+        if not jobs:
+            break
+        log(f"iteration {iteration}: {len(jobs)} candidate models x folds in one batch")
+        evals = evaluate(jobs)
+        best: dict = {}
+        for (r, e), ev in zip(owners, evals):
+            cand = _judge(iteration, e, ev, r.current, problem, n_obs[id(r)], settings)
+            r.candidates.append(cand)
+            if cand.accepted and (id(r) not in best or cand.cv_gain > best[id(r)][0].cv_gain):
+                best[id(r)] = (cand, ev)
+        for r in runs:
+            if r.done:
+                continue
+            if id(r) in best:
+                cand, ev = best[id(r)]
+                r.active = r.active + [cand.name]
+                r.current = ev
+                log(f"accepted {cand.name}: held-out gain {cand.cv_gain:.1%}, p = {cand.p_value:.2g}")
+            else:
+                r.done = True
+        if progress is not None:
+            progress(iteration, len(effects_lib.effect_names()))
+    wall = time.time() - t0
+    return [_result(r, problem, soil_init, fixed, settings, wall) for r in runs]
+
+
+def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: DiscoverySettings, wall) -> DiscoveryResult:
+    names = problem.space.names
+    full = SteadyModel(ModelSpec(effects=effects_lib.effect_names()))
+    n = len(r.ds)
+
+    def phys_of(ev):
+        return _physical(problem, jnp.asarray(ev["u"]), jnp.asarray(ev["mask"]), jnp.asarray(fixed))
+
+    def params_of(ev):
+        ph = phys_of(ev)
+        return {k: float(ph[k]) for i, k in enumerate(names) if ev["mask"][i] > 0}
+
+    data_full = r.data.replace(row_mask=jnp.ones_like(r.data.row_mask))
+    y_b = np.asarray(full(phys_of(r.before), data_full, soil_init))[:n]
+    y_a = np.asarray(full(phys_of(r.current), data_full, soil_init))[:n]
+    r_b = _standardised(r.ds, r.data, r.before["residuals"])
+    r_a = _standardised(r.ds, r.data, r.current["residuals"])
+    return DiscoveryResult(
+        selected_effects=[e for e in r.active if e not in r.base_effects],
+        gap_before=float(math.sqrt(r.before["cv"])), gap_after=float(math.sqrt(r.current["cv"])),
+        gap_metric=(f"RMS standardised residual ((model - data) / noise scale) on held-out {settings.cv_by} "
+                    f"groups, pooled over drawbar pull, torque and sinkage; {len(r.folds)} folds; 1.0 = noise level"),
+        gap_before_by_quantity=r.before["cv_rms_by_quantity"], gap_after_by_quantity=r.current["cv_rms_by_quantity"],
+        candidates=[dataclasses.asdict(c) for c in r.candidates], numerics=r.numerics,
+        diagnostics_before=diagnostics(r.ds, r.levels, r_b, int(r.before["mask"].sum()), y_b),
+        diagnostics_after=diagnostics(r.ds, r.levels, r_a, int(r.current["mask"].sum()), y_a),
+        params_before=params_of(r.before), params_after=params_of(r.current), folds=len(r.folds),
+        cv_by=settings.cv_by, wall_time_s=wall, notes=r.notes, residuals_before=r_b, residuals_after=r_a,
+        soil_before=soil_init.set(**phys_of(r.before)), soil_after=soil_init.set(**phys_of(r.current)))
+
+
+def _judge(iteration, name, ev, current, problem: _Problem, n_obs, s: DiscoverySettings) -> Candidate:
+    reasons = []
+    d = current["cv_per_level"] - ev["cv_per_level"]
+    gain_mean, p = stats.paired_one_sided(d)
+    gain = 1.0 - ev["cv"] / current["cv"] if current["cv"] > 0 else 0.0
+    k_new = int(ev["mask"].sum()) - int(current["mask"].sum())
+    dbic = (ev["chi2"] - current["chi2"]) + k_new * math.log(max(n_obs, 2.0))
+    idx = [i for i, o in enumerate(problem.owner) if o == name]
+    at_bound = [problem.space.transforms[i].at_bound(float(ev["u"][i])) for i in range(len(problem.owner))]
+    # the Laplace covariance needs an interior optimum: parameters on a range limit are held fixed
+    free = np.array([i for i in np.flatnonzero(ev["mask"] > 0) if not at_bound[i] or i in idx])
+    fisher = ev["fisher"][np.ix_(free, free)]
+    dof = max(n_obs - len(free), 1.0)
+    s2 = ev["chi2"] / dof
+    cov = np.zeros_like(ev["fisher"])
+    cov[np.ix_(free, free)] = s2 * np.linalg.pinv(fisher, rcond=1e-12)
+    params, intervals = {}, {}
+    plausible = identifiable = True
+    for i in idx:
+        t = problem.space.transforms[i]
+        u = float(ev["u"][i])
+        x = float(t.forward(jnp.asarray(u)))
+        slope = float(jax.grad(t.forward)(jnp.asarray(u)))
+        sd = abs(slope) * math.sqrt(max(cov[i, i], 0.0))
+        n = problem.space.names[i]
+        params[n] = x
+        intervals[n] = [x - 1.959963984540054 * sd, x + 1.959963984540054 * sd]
+        if t.at_bound(u):
+            plausible = False
+            reasons.append(f"{n} = {x:.4g} sits on a limit of its physical range")
+        if not (x - 1.959963984540054 * sd > 0.0):
+            identifiable = False
+            reasons.append(f"the 95 % interval of {n} includes 0 (no effect)")
+    sd_all = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
+    corr = cov / np.outer(sd_all, sd_all)
+    for i in idx:
+        for j in free:
+            if j != i and abs(corr[i, j]) > 0.9999:
+                identifiable = False
+                reasons.append(f"{problem.space.names[i]} is not separable from {problem.space.names[j]}")
+    significant = (p < s.p_value) and gain >= s.min_gain
+    if not significant:
+        reasons.append(f"held-out gain {gain:.1%} (p = {p:.2g}) is not significant")
+    if not dbic < -s.bic_drop:
+        reasons.append(f"BIC change {dbic:+.1f} is not below -{s.bic_drop:g}")
+    accepted = significant and dbic < -s.bic_drop and plausible and identifiable
+    return Candidate(iteration=iteration, name=name, cv_score=float(ev["cv"]), cv_gain=float(gain), p_value=float(p),
+                     delta_bic=float(dbic), params=params, intervals=intervals, plausible=plausible,
+                     identifiable=identifiable, accepted=bool(accepted), reasons=reasons)
