@@ -76,6 +76,7 @@ class StepDescentResult:
     mu_quasistatic_measured: np.ndarray  # quasi-static mu at the measured z
     max_depth: np.ndarray        # largest penalty penetration over the window [m]
     settings: StepDescentSettings
+    frames: np.ndarray | None = None  # (n_points, nbody, 3) body positions at the end of each set point [m]
 
 
 @pytree_dataclass
@@ -160,9 +161,11 @@ def run(cfg, settings: StepDescentSettings = StepDescentSettings(),
     lanes = settle(jax.vmap(lambda _: init_lane())(jnp.arange(1)))
     prev = s.step_height
     stats = np.full((len(zs), 4), np.nan)
+    frames = []
     for i, z in enumerate(zs):
         lanes, out = advance(lanes, jnp.array([prev]), jnp.array([z]))
         stats[i] = [float(np.asarray(o)[0]) for o in out]
+        frames.append(np.asarray(lanes.d.xpos[0]))
         prev = z
         if progress is not None:
             progress(i + 1, len(zs))
@@ -170,7 +173,7 @@ def run(cfg, settings: StepDescentSettings = StepDescentSettings(),
     mu_qs = quasistatic.step_descent_curve(cfg, zs, s.step_height)
     mu_qs_m = np.array([_qs_or_nan(cfg, z, s.step_height) for z in z_m])
     return StepDescentResult(z=zs, mu_dynamic=mu_d, mu_dynamic_std=mu_sd, z_measured=z_m, mu_quasistatic=mu_qs,
-                             mu_quasistatic_measured=mu_qs_m, max_depth=depth, settings=s)
+                             mu_quasistatic_measured=mu_qs_m, max_depth=depth, settings=s, frames=np.stack(frames))
 
 
 def _qs_or_nan(cfg, z, d):
