@@ -21,6 +21,8 @@ class Family:
     differential_pairs: Callable
     joint_roles: Callable
     motor_joints: Callable
+    flat_qpos: Callable
+    quasistatic_config: Callable
     doc: str = ""
 
 
@@ -35,11 +37,20 @@ def _rocker_bogie() -> Family:
         name=rb.FAMILY, from_table=rb.from_table, body_table=rb.body_table,
         wheel_names=lambda cfg: rb.WHEEL_NAMES, differential_pairs=rb.differential_pairs,
         joint_roles=roles, motor_joints=lambda cfg: tuple(f"spin_{w}" for w in rb.WHEEL_NAMES),
-        doc=rb.__doc__ or "",
+        flat_qpos=rb.flat_qpos, quasistatic_config=lambda cfg: cfg, doc=rb.__doc__ or "",
     )
 
 
-_FAMILIES: dict[str, Callable[[], Family]] = {"rocker_bogie": _rocker_bogie}
+def _three_bogie() -> Family:
+    from rcast_jax.chassis import three_bogie as tb
+
+    return Family(
+        name=tb.FAMILY, from_table=tb.from_table, body_table=tb.body_table, wheel_names=lambda cfg: tb.WHEEL_NAMES,
+        differential_pairs=lambda cfg: (), joint_roles=tb.joint_roles, motor_joints=tb.motor_joints,
+        flat_qpos=tb.flat_qpos, quasistatic_config=tb.quasistatic_config, doc=tb.__doc__ or "")
+
+
+_FAMILIES: dict[str, Callable[[], Family]] = {"rocker_bogie": _rocker_bogie, "three_bogie": _three_bogie}
 
 
 def names() -> tuple[str, ...]:

@@ -167,8 +167,9 @@ def with_params(rover: Rover, cfg, params) -> Rover:
         mx=mx,
         wheel_radius=jnp.broadcast_to(params.wheel_radius, (n,)) * jnp.ones(n),
         wheel_width=jnp.broadcast_to(params.wheel_width, (n,)) * jnp.ones(n),
-        diff_stiffness=jnp.asarray(params.differential_stiffness),
-        diff_damping=jnp.asarray(params.differential_damping),
+        # families without a differential carry no such parameter (the coupling list is empty anyway)
+        diff_stiffness=jnp.asarray(getattr(params, "differential_stiffness", 0.0)),
+        diff_damping=jnp.asarray(getattr(params, "differential_damping", 0.0)),
     )
 
 

@@ -28,6 +28,7 @@ class JointSpec:
       role: one of JOINT_ROLES (which controller or coupling acts on it).
       damping: viscous damping [N m s/rad].
       armature: added rotor inertia [kg m^2].
+      stiffness: passive torsion spring about the zero angle [N m/rad].
       locked: welded in place (a locked variant); such a joint is not written to the MJCF.
     """
 
@@ -37,6 +38,7 @@ class JointSpec:
     role: str = "suspension"
     damping: float = 0.0
     armature: float = 0.0
+    stiffness: float = 0.0
     locked: bool = False
 
 
@@ -99,7 +101,7 @@ def to_mjcf(name: str, bodies: Sequence[BodySpec], *, gravity: float, timestep: 
             else:
                 lines.append(
                     f'{pad}  <joint name="{j.name}" type="hinge" axis="{_f(j.axis)}" '
-                    f'damping="{j.damping:.10g}" armature="{j.armature:.10g}"/>')
+                    f'damping="{j.damping!r}" armature="{j.armature!r}" stiffness="{j.stiffness!r}"/>')
         for g in b.geoms:
             common = f'contype="0" conaffinity="0" group="1" rgba="{g.rgba}"'
             if g.kind == "cylinder_y":

@@ -44,12 +44,14 @@ def run_step_descent(args: argparse.Namespace) -> int:
 
     if args.points < 1:
         raise ConfigError("<command line>", "--points", f"= {args.points} is out of range", ">= 1 (>= 25 for the validation)")
+    from rcast_jax.chassis import families
     cfg = load_chassis(args.chassis)
+    qcfg = families.family(cfg.family).quasistatic_config(cfg)
     d = float(args.step_height)
     settings = step_descent.StepDescentSettings(step_height=d, n_points=args.points)
     # fail fast on geometry before any dynamics: every set point must be quasi-statically reachable
     try:
-        quasistatic.step_descent_curve(cfg, [0.0, d * 0.5], d)
+        quasistatic.step_descent_curve(qcfg, [0.0, d * 0.5], d)
     except ValueError as exc:
         raise ConfigError("<command line>", "--step-height",
                           f"= {d:g} m cannot be descended by chassis '{cfg.name}' ({cfg.source}) with its middle and "
@@ -70,7 +72,7 @@ def run_step_descent(args: argparse.Namespace) -> int:
                                           res.mu_dynamic_std, res.mu_quasistatic_measured, res.max_depth)))
     write_csv(out / "step_descent.csv", cols, rows, meta=meta)
     z_fine = np.linspace(d, 0.0, 301)[1:-1]
-    mu_fine = quasistatic.step_descent_curve(cfg, z_fine, d)
+    mu_fine = quasistatic.step_descent_curve(qcfg, z_fine, d)
     figures.step_descent(res.z, res.mu_quasistatic, res.mu_dynamic, d,
                          f"Step descent, d = {d:g} m, chassis {cfg.name}: max |diff| = {max_diff:.2e}",
                          out / "step_descent.png", meta=meta, z_fine=z_fine, mu_fine=mu_fine)

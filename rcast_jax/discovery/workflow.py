@@ -452,6 +452,10 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
 
 def _judge(iteration, name, ev, current, problem: _Problem, n_obs, s: DiscoverySettings) -> Candidate:
     reasons = []
+    if not (np.all(np.isfinite(ev["fisher"])) and np.isfinite(ev["chi2"]) and np.all(np.isfinite(ev["cv_per_level"]))):
+        return Candidate(iteration=iteration, name=name, cv_score=float("nan"), cv_gain=float("nan"),
+                         p_value=float("nan"), delta_bic=float("nan"), params={}, intervals={}, plausible=False,
+                         identifiable=False, accepted=False, reasons=["the refit did not converge to finite values"])
     d = current["cv_per_level"] - ev["cv_per_level"]
     gain_mean, p = stats.paired_one_sided(d)
     gain = 1.0 - ev["cv"] / current["cv"] if current["cv"] > 0 else 0.0

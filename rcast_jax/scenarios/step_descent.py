@@ -26,10 +26,11 @@ import numpy as np
 from rcast_jax import terrain as terrain_lib
 from rcast_jax.analysis import quasistatic
 from rcast_jax.chassis import build_rover
-from rcast_jax.chassis.rocker_bogie import flat_qpos
+from rcast_jax.chassis import families
 from rcast_jax.contact import FixedDirection, RigidPenalty
 from rcast_jax.core.pytree import pytree_dataclass
 from rcast_jax.sim import initial_data, step, wheel_pd_torque, wheel_states
+from rcast_jax.sim.control import actuator_controls
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,7 +92,7 @@ def make_runner(cfg, s: StepDescentSettings):
     rover, _ = build_rover(cfg, timestep=s.dt)
     terr = terrain_lib.step(s.step_height, edge_x=0.0, upper="+x")
     r = cfg.wheel_radius
-    q0 = flat_qpos(cfg, rover.layout, ground_z=s.step_height, rear_x=s.start_x, depth=0.0)
+    q0 = families.family(cfg.family).flat_qpos(cfg, rover.layout, ground_z=s.step_height, rear_x=s.start_x, depth=0.0)
     hold = jnp.asarray(q0[list(rover.layout.wheel_qpos)])
     n_ramp = int(round(s.ramp_time / s.dt))
     n_total = int(round((s.ramp_time + s.settle_time) / s.dt))
@@ -104,7 +105,8 @@ def make_runner(cfg, s: StepDescentSettings):
                               tangential=FixedDirection(mu=lane.mu, direction=jnp.array([1.0, 0.0, 0.0]),
                                                         lateral_mu=s.lateral_mu))
         tau = wheel_pd_torque(rover, d, hold, 0.0, s.wheel_kp, s.wheel_kd)
-        d, out = step(rover, d, terr, ground, tau)
+        ctrl = actuator_controls(rover, d, tau, q0, getattr(cfg, "servo_kp", 2000.0), getattr(cfg, "servo_kd", 20.0))
+        d, out = step(rover, d, terr, ground, ctrl)
         # controller on the rear wheels' height (kinematics of the state the forces were computed on)
         ws = wheel_states(rover, d)
         z = jnp.mean(ws.center[rear, 2]) - r
@@ -170,8 +172,9 @@ def run(cfg, settings: StepDescentSettings = StepDescentSettings(),
         if progress is not None:
             progress(i + 1, len(zs))
     mu_d, mu_sd, z_m, depth = stats.T
-    mu_qs = quasistatic.step_descent_curve(cfg, zs, s.step_height)
-    mu_qs_m = np.array([_qs_or_nan(cfg, z, s.step_height) for z in z_m])
+    qcfg = families.family(cfg.family).quasistatic_config(cfg)
+    mu_qs = quasistatic.step_descent_curve(qcfg, zs, s.step_height)
+    mu_qs_m = np.array([_qs_or_nan(qcfg, z, s.step_height) for z in z_m])
     return StepDescentResult(z=zs, mu_dynamic=mu_d, mu_dynamic_std=mu_sd, z_measured=z_m, mu_quasistatic=mu_qs,
                              mu_quasistatic_measured=mu_qs_m, max_depth=depth, settings=s, frames=np.stack(frames))
 

@@ -1,0 +1,86 @@
+"""Independent data generators whose model form differs from rcast-jax's (for the discovery tests).
+
+Written from textbook equations in numpy, not calling the package's force code:
+* quadrature: trapezoid rule with 61 nodes over [0, theta_f] (as in wmrde), not graded Gauss-Legendre;
+* grousers: "shear at the lug tips" (r_s = r + h_g, CMU set_rover_params / Wong 2008 statement; RoSE
+  force integrals W = b[r int sigma cos + r_s int tau sin], DP = b[r_s int tau cos - r int sigma sin],
+  T = r_s^2 b int tau), not passive earth pressure on each lug;
+* bulldozing: Bekker's bulldozing resistance with Terzaghi/Vesic bearing-capacity factors,
+  R_b = b (0.67 c h K_c + 0.5 rho g h^2 K_gamma), K_c = (N_c - tan phi) cos^2 phi,
+  K_gamma = (2 N_gamma / tan phi + 1) cos^2 phi, N_q = exp(pi tan phi) tan^2(45 + phi/2),
+  N_c = (N_q - 1) cot phi, N_gamma = 2 (N_q + 1) tan phi (Wong 2008 bulldozing resistance form),
+  not the Ishigami/Hegedus D1, D2 form.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _forces(soil, r, b, h, s, r_shear, n_nodes=61):
+    n, kc, kphi = soil["n"], soil["k_c"], soil["k_phi"]
+    c, phi, K, c1 = soil["cohesion"], math.radians(soil["friction_angle_deg"]), soil["shear_modulus"], soil["theta_m_c1"]
+    tf = math.acos(1 - h / r)
+    tm = c1 * tf
+    th = np.linspace(0.0, tf, n_nodes)
+    te = np.where(th >= tm, th, tf - th * (tf - tm) / max(tm, 1e-12))
+    sig = (kc / b + kphi) * r ** n * np.clip(np.cos(te) - math.cos(tf), 0, None) ** n
+    kap = (1 - s) if s >= 0 else 1 / max(1 + s, 1e-2)
+    j = r_shear * ((tf - th) - kap * (math.sin(tf) - np.sin(th)))
+    tau = (c + sig * math.tan(phi)) * np.sign(j) * (1 - np.exp(-np.abs(j) / K))
+    trap = np.trapezoid
+    W = b * (r * trap(sig * np.cos(th), th) + r_shear * trap(tau * np.sin(th), th))
+    DP = b * (r_shear * trap(tau * np.cos(th), th) - r * trap(sig * np.sin(th), th))
+    T = r_shear ** 2 * b * trap(tau, th)
+    return W, DP, T
+
+
+def bekker_bulldozing(soil, b, h, g=9.81):
+    phi = math.radians(soil["friction_angle_deg"])
+    nq = math.exp(math.pi * math.tan(phi)) * math.tan(math.pi / 4 + phi / 2) ** 2
+    nc = (nq - 1) / math.tan(phi)
+    ng = 2 * (nq + 1) * math.tan(phi)
+    kc = (nc - math.tan(phi)) * math.cos(phi) ** 2
+    kg = (2 * ng / math.tan(phi) + 1) * math.cos(phi) ** 2
+    return b * (0.67 * soil["cohesion"] * h * kc + 0.5 * soil["density"] * g * h * h * kg)
+
+
+def steady(soil, r, b, load, s, grouser_height=0.0, lug_tip_shear=False, bulldozing=False):
+    """(DP, T, sinkage) at the load balance W(h) = load (bisection)."""
+    rs = r + grouser_height if lug_tip_shear else r
+    lo, hi = 1e-7, 0.999 * r
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if _forces(soil, r, b, mid, s, rs)[0] < load:
+            lo = mid
+        else:
+            hi = mid
+    h = 0.5 * (lo + hi)
+    W, DP, T = _forces(soil, r, b, h, s, rs)
+    if bulldozing:
+        DP -= bekker_bulldozing(soil, b, h)
+    return DP, T, h
+
+
+def dataset(soil_obj, wheels, loads, slips, trials, seed, noise, **kw):
+    """Standard-format WheelDataset from the alternative model plus Gaussian noise."""
+    from rcast_jax.wheeldata import WheelDataset
+    soil = soil_obj.as_dict()
+    rng = np.random.default_rng(seed)
+    cols = {k: [] for k in ("wheel_id", "radius_m", "width_m", "grouser_count", "grouser_height_m", "vertical_load_N",
+                            "slip", "trial", "drawbar_pull_N", "torque_Nm", "sinkage_m")}
+    for wid, r, b, ng, hg in wheels:
+        for W in loads:
+            for s in slips:
+                dp, t, h = steady(soil, r, b, W, s, grouser_height=hg if ng else 0.0, **kw)
+                for k in range(trials):
+                    vals = dict(wheel_id=wid, radius_m=r, width_m=b, grouser_count=float(ng), grouser_height_m=hg,
+                                vertical_load_N=W, slip=s, trial=k,
+                                drawbar_pull_N=dp + rng.normal(0, noise[0]), torque_Nm=t + rng.normal(0, noise[1]),
+                                sinkage_m=h + rng.normal(0, noise[2]))
+                    for key, v in vals.items():
+                        cols[key].append(v)
+    cols = {k: np.asarray(v) for k, v in cols.items()}
+    cols["trial"] = cols["trial"].astype(int)
+    return WheelDataset.from_columns(cols, source="alternative model form")

@@ -1,0 +1,73 @@
+"""Discovery on data where an effect is hidden: every registry effect alone, none, two together, and data
+from a model form different from ours. All data sets of a test go through one batched discovery."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from rcast_jax.cli.main import main as rcast
+from rcast_jax.discovery.workflow import discover_many
+from rcast_jax.fitting import synthetic
+from rcast_jax.terramechanics import ModelSpec, effect_names, load_soil, make_wheel
+from rcast_jax.wheeldata import write_csv
+from tests import alt_models
+
+WHEELS = [("smooth", make_wheel(0.1, 0.06)), ("g12", make_wheel(0.1, 0.06, 12, 0.008))]
+LOADS, SLIPS = [30.0, 70.0], [-0.4, 0.1, 0.25, 0.45, 0.7]
+SOILS = ("lete_sand", "hit_lss1", "dry_sand")
+CASES = [(e,) for e in effect_names()] + [(), ("slip_sinkage", "bulldozing")]
+
+
+def _hidden(seed):
+    out = []
+    for i, case in enumerate(CASES):
+        true = load_soil(SOILS[(i + seed) % len(SOILS)])
+        out.append(synthetic.make_dataset(true, WHEELS, LOADS, SLIPS, trials=2, seed=100 * seed + i,
+                                          spec=ModelSpec(effects=case)))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_hidden_effects_are_named_exactly(seed):
+    """Each effect alone -> exactly that effect; base only -> none; two effects -> both (random soils, seeds)."""
+    res = discover_many(_hidden(seed), load_soil("dry_sand"))
+    for case, r in zip(CASES, res):
+        assert set(r.selected_effects) == set(case), (case, r.selected_effects,
+                                                      [(c["name"], c["reasons"]) for c in r.candidates])
+        if case:
+            assert r.gap_after < r.gap_before
+        assert r.numerics["ok"]
+
+
+@pytest.mark.slow
+def test_other_model_forms_still_name_the_right_effect():
+    """Data from a lug-tip-shear grouser model and from Bekker's bulldozing formula, trapezoid quadrature."""
+    soil = load_soil("lete_sand")
+    wheels = [("smooth", 0.1, 0.06, 0, 0.0), ("g12", 0.1, 0.06, 12, 0.008)]
+    noise = synthetic.DEFAULT_NOISE
+    ds_g = alt_models.dataset(soil, wheels, LOADS, SLIPS, 2, 7, noise, lug_tip_shear=True)
+    ds_b = alt_models.dataset(load_soil("hit_lss1"), wheels, LOADS, SLIPS, 2, 8, noise, bulldozing=True)
+    ds_0 = alt_models.dataset(load_soil("dry_sand"), wheels, LOADS, SLIPS, 2, 9, noise)
+    res = discover_many([ds_g, ds_b, ds_0], load_soil("dry_sand"))
+    assert res[0].selected_effects == ["grouser_thrust"], [(c["name"], c["reasons"]) for c in res[0].candidates]
+    assert res[1].selected_effects == ["bulldozing"], [(c["name"], c["reasons"]) for c in res[1].candidates]
+    # the trapezoid rule alone (another quadrature, no effect) is not mistaken for missing physics
+    assert res[2].selected_effects == [], [(c["name"], c["reasons"]) for c in res[2].candidates]
+
+
+def test_discover_cli_writes_the_report(tmp_path):
+    ds = synthetic.make_dataset(load_soil("lete_sand"), WHEELS[:1], [40.0], [0.1, 0.3, 0.6], trials=2, seed=3,
+                                spec=ModelSpec(effects=("slip_sinkage",)))
+    csv = write_csv(tmp_path / "d.csv", ds)
+    out = tmp_path / "disc"
+    assert rcast(["discover", str(csv), "--out", str(out)]) == 0
+    rep = json.loads((out / "discovery.json").read_text())
+    for k in ("selected_effects", "gap_before", "gap_after", "gap_metric", "candidates", "numerics"):
+        assert k in rep
+    assert all({"name", "cv_gain", "accepted", "params", "iteration"} <= set(c) for c in rep["candidates"])
+    html = (out / "report.html").read_text()
+    assert "data:image/png;base64," in html and "Discovery report" in html
+    assert (out / "report.md").exists()
