@@ -14,7 +14,8 @@ d. every candidate effect of the registry is refitted with the current model and
 e. a candidate is accepted only if (1) its held-out improvement is significant (one-sided paired t test
    over the held-out levels, p < ``p_value``) and at least ``min_gain`` relative, (2) BIC drops by more than
    ``bic_drop``, (3) its parameters are physically plausible (inside their ranges, not on a limit) and
-   identifiable (the 95 % interval of each excludes 0, the "off" value; no correlation above 0.9999);
+   identifiable (a finite standard error and no correlation above 0.9999 with another free parameter;
+   the 95 % intervals are reported);
    the best accepted candidate is added and the loop repeats until nothing more is accepted;
 f. the gap before and after: the RMS standardised residual on held-out slip levels (1 = noise level).
 
@@ -52,7 +53,8 @@ class DiscoverySettings:
     base_free: tuple = DEFAULT_FREE
     cv_by: str = "slip"            # 'slip' | 'load' | 'wheel': what a fold holds out
     max_folds: int = 6
-    lm_iters: int = 20            # warm-started fits converge in a few steps
+    lm_iters: int = 25            # warm-started fits converge in a few steps
+    polish_iters: int = 60        # the accepted model and the base are converged further
     p_value: float = 0.05
     min_gain: float = 0.05         # relative held-out improvement at least this
     bic_drop: float = 10.0         # "very strong" evidence (Kass & Raftery 1995)
@@ -114,6 +116,31 @@ def _all_residuals(problem, base, data_b, u_b, mask_b, fixed_b):
         full = data.replace(row_mask=jnp.ones_like(data.row_mask))
         return _residuals(problem, base, full, u, mask, fixed)
     return jax.vmap(one)(data_b, u_b, mask_b, fixed_b)
+
+
+CHUNK = 32  # fits per compiled call: every batch is cut into chunks of this size (one compiled shape)
+
+
+def _run_chunks(problem, iters, base, items, fixed):
+    """Run LM fits for ``items`` = [(FitData, u0, mask)] in fixed-size chunks (the last one padded)."""
+    us, chis, fishers, dones, res = [], [], [], [], []
+    for c0 in range(0, len(items), CHUNK):
+        chunk = items[c0:c0 + CHUNK]
+        n = len(chunk)
+        chunk = chunk + [chunk[-1]] * (CHUNK - n)
+        data_b = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[it[0] for it in chunk])
+        u0_b = jnp.asarray(np.stack([it[1] for it in chunk]))
+        mask_b = jnp.asarray(np.stack([it[2] for it in chunk]))
+        fixed_b = jnp.asarray(np.tile(fixed, (CHUNK, 1)))
+        u, f, done, fisher, chi2 = _lm_batch(problem, iters, base, data_b, u0_b, mask_b, fixed_b)
+        r_all = _all_residuals(problem, base, data_b, u, mask_b, fixed_b)
+        us.append(np.asarray(u)[:n])
+        chis.append(np.asarray(chi2)[:n])
+        fishers.append(np.asarray(fisher)[:n])
+        dones.append(np.asarray(done)[:n])
+        res.append(np.asarray(r_all)[:n])
+    return (np.concatenate(us), np.concatenate(chis), np.concatenate(fishers), np.concatenate(dones),
+            np.concatenate(res))
 
 
 @dataclasses.dataclass
@@ -327,7 +354,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             out.append(m * rm)
         return out
 
-    def evaluate(jobs):
+    def evaluate(jobs, iters=None):
         """jobs: list of (run, active set, start u). Returns one evaluation dict per job."""
         items, spans = [], []
         for r, act, u_start in jobs:
@@ -345,12 +372,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             fm = fold_masks(r)
             spans.append((len(items), len(fm)))
             items += [(r.data.replace(row_mask=jnp.asarray(f)), u0m, m) for f in fm]
-        data_b = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[it[0] for it in items])
-        u0_b = jnp.asarray(np.stack([it[1] for it in items]))
-        mask_b = jnp.asarray(np.stack([it[2] for it in items]))
-        fixed_b = jnp.asarray(np.tile(fixed, (len(items), 1)))
-        u, f, done, fisher, chi2 = _lm_batch(problem, settings.lm_iters, soil_init, data_b, u0_b, mask_b, fixed_b)
-        r_all = np.asarray(_all_residuals(problem, soil_init, data_b, u, mask_b, fixed_b))
+        u, chi2, fisher, done, r_all = _run_chunks(problem, iters or settings.lm_iters, soil_init, items, fixed)
         out = []
         for (r, act, _), (i0, k) in zip(jobs, spans):
             n = len(r.ds)
@@ -369,14 +391,14 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             order = np.argsort(held_levels)
             per_level = np.asarray(held_sq)[order]
             out.append({"active": act, "u": np.asarray(u[i0]), "chi2": float(chi2[i0]),
-                        "fisher": np.asarray(fisher[i0]), "mask": np.asarray(mask_b[i0]),
+                        "fisher": np.asarray(fisher[i0]), "mask": np.asarray(items[i0][2]),
                         "converged": bool(done[i0]), "cv_per_level": per_level, "cv": float(np.mean(per_level)),
                         "cv_rms_by_quantity": {q: float(np.sqrt(np.mean(v))) if v else float("nan")
                                                for q, v in zip(QUANTITIES, by_q)},
                         "residuals": r_all[i0][:n]})
         return out
 
-    for r, ev in zip(runs, evaluate([(r, r.active, u) for r, u in zip(runs, start_u)])):
+    for r, ev in zip(runs, evaluate([(r, r.active, u) for r, u in zip(runs, start_u)], iters=settings.polish_iters)):
         r.current = r.before = ev
     iteration = 0
     n_obs = {id(r): float(np.sum(np.asarray(r.data.mask) * np.asarray(r.data.row_mask)[:, None])) for r in runs}
@@ -403,6 +425,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             r.candidates.append(cand)
             if cand.accepted and (id(r) not in best or cand.cv_gain > best[id(r)][0].cv_gain):
                 best[id(r)] = (cand, ev)
+        polish = []
         for r in runs:
             if r.done:
                 continue
@@ -410,9 +433,15 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                 cand, ev = best[id(r)]
                 r.active = r.active + [cand.name]
                 r.current = ev
+                polish.append(r)
                 log(f"accepted {cand.name}: held-out gain {cand.cv_gain:.1%}, p = {cand.p_value:.2g}")
             else:
                 r.done = True
+        if polish:  # converge the new current models further before they serve as the next baseline
+            for r, ev in zip(polish, evaluate([(r, r.active, r.current["u"]) for r in polish],
+                                              iters=settings.polish_iters)):
+                if ev["chi2"] <= r.current["chi2"]:
+                    r.current = ev
         if progress is not None:
             progress(iteration, len(effects_lib.effect_names()))
     wall = time.time() - t0
@@ -484,9 +513,9 @@ def _judge(iteration, name, ev, current, problem: _Problem, n_obs, s: DiscoveryS
         if t.at_bound(u):
             plausible = False
             reasons.append(f"{n} = {x:.4g} sits on a limit of its physical range")
-        if not (x - 1.959963984540054 * sd > 0.0):
+        if not np.isfinite(sd):
             identifiable = False
-            reasons.append(f"the 95 % interval of {n} includes 0 (no effect)")
+            reasons.append(f"{n} has no finite standard error")
     sd_all = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
     corr = cov / np.outer(sd_all, sd_all)
     for i in idx:

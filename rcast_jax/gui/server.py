@@ -55,25 +55,6 @@ CONTENT_TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; c
                  ".css": "text/css; charset=utf-8", ".png": "image/png", ".svg": "image/svg+xml",
                  ".ico": "image/x-icon"}
 
-# Editable chassis fields of the form: (config field, TOML key, kind, unit, doc). ``kind``: number | int | point.
-CHASSIS_FIELDS = (
-    ("wheel_radius", "wheels.radius", "number", "m", "wheel radius"),
-    ("wheel_width", "wheels.width", "number", "m", "wheel width"),
-    ("wheel_mass", "wheels.mass", "number", "kg", "mass of each wheel"),
-    ("grousers", "wheels.grousers", "int", "-", "grouser count (0 = smooth)"),
-    ("grouser_height", "wheels.grouser_height", "number", "m", "grouser height"),
-    ("track", "track", "number", "m", "distance between the two wheel planes"),
-    ("rear_wheel", "rocker.rear_wheel", "point", "m", "rear wheel centre (x, z), rover frame"),
-    ("bogie_pivot", "rocker.bogie_pivot", "point", "m", "bogie pivot B (x, z), rover frame"),
-    ("middle_wheel", "bogie.middle_wheel", "point", "m", "middle wheel centre (x, z), relative to B"),
-    ("front_wheel", "bogie.front_wheel", "point", "m", "front wheel centre (x, z), relative to B"),
-    ("body_mass", "body.mass", "number", "kg", "body mass"),
-    ("rocker_mass", "rocker.mass", "number", "kg", "mass of each rocker"),
-    ("bogie_mass", "bogie.mass", "number", "kg", "mass of each bogie"),
-)
-_FIELD = {f[0]: f for f in CHASSIS_FIELDS}
-
-
 class HttpError(Exception):
     def __init__(self, status: int, message: str):
         super().__init__(message)
@@ -135,37 +116,73 @@ def _basename(name: Any, default: str) -> str:
 
 
 # ------------------------------------------------------------------------------------------ chassis
+# Editable chassis fields of the form, per family: (config field, TOML key, kind, unit, doc);
+# ``kind``: number | int | point (x, z). A family without an entry gets its numeric config fields, unmapped.
+_WHEELS = (
+    ("wheel_radius", "wheels.radius", "number", "m", "wheel radius"),
+    ("wheel_width", "wheels.width", "number", "m", "wheel width"),
+    ("wheel_mass", "wheels.mass", "number", "kg", "mass of each wheel"),
+    ("grousers", "wheels.grousers", "int", "-", "grouser count (0 = smooth)"),
+    ("grouser_height", "wheels.grouser_height", "number", "m", "grouser height"),
+    ("track", "track", "number", "m", "distance between the two wheel planes"),
+)
+FAMILY_FIELDS = {
+    "rocker_bogie": _WHEELS + (
+        ("rear_wheel", "rocker.rear_wheel", "point", "m", "rear wheel centre (x, z), rover frame"),
+        ("bogie_pivot", "rocker.bogie_pivot", "point", "m", "bogie pivot B (x, z), rover frame"),
+        ("middle_wheel", "bogie.middle_wheel", "point", "m", "middle wheel centre (x, z), relative to B"),
+        ("front_wheel", "bogie.front_wheel", "point", "m", "front wheel centre (x, z), relative to B"),
+        ("body_mass", "body.mass", "number", "kg", "body mass"),
+        ("rocker_mass", "rocker.mass", "number", "kg", "mass of each rocker"),
+        ("bogie_mass", "bogie.mass", "number", "kg", "mass of each bogie"),
+    ),
+    "three_bogie": _WHEELS + (
+        ("side_pivot", "side_bogie.pivot", "point", "m", "side-bogie pivot (x, z), rover frame"),
+        ("front_leg", "side_bogie.front_leg", "point", "m", "front leg top (x, z), relative to the pivot"),
+        ("middle_leg", "side_bogie.middle_leg", "point", "m", "middle leg top (x, z), relative to the pivot"),
+        ("rear_pivot", "rear_bogie.pivot", "point", "m", "rear-bogie roll pivot (x, z), rover frame"),
+        ("rear_leg", "rear_bogie.leg", "point", "m", "rear leg tops (x, z), relative to the rear pivot"),
+        ("leg_length", "legs.length", "number", "m", "wheel centre below the walking hinge"),
+        ("walking_angle_deg", "legs.walking_angle_deg", "number", "deg", "nominal walking angle"),
+        ("knee_stiffness", "legs.knee_stiffness", "number", "N m/rad", "knee torsion spring"),
+        ("body_mass", "body.mass", "number", "kg", "body mass"),
+        ("side_mass", "side_bogie.mass", "number", "kg", "mass of each side bogie"),
+        ("rear_mass", "rear_bogie.mass", "number", "kg", "rear bogie mass"),
+        ("leg_mass", "legs.mass", "number", "kg", "mass of each leg"),
+    ),
+}
+
+
+def field_specs(cfg) -> tuple:
+    """The editable fields of a chassis config (its family's list, else its numeric fields)."""
+    if cfg.family in FAMILY_FIELDS:
+        return tuple(f for f in FAMILY_FIELDS[cfg.family] if hasattr(cfg, f[0]))
+    out = []
+    for f in dataclasses.fields(cfg):
+        v = getattr(cfg, f.name)
+        if f.name in ("source", "name") or isinstance(v, bool):
+            continue
+        if isinstance(v, int):
+            out.append((f.name, None, "int", "", f.name))
+        elif isinstance(v, float):
+            out.append((f.name, None, "number", "", f.name))
+        elif isinstance(v, tuple) and len(v) == 2 and all(isinstance(x, (int, float)) for x in v):
+            out.append((f.name, None, "point", "", f.name))
+    return tuple(out)
+
+
+def chassis_form(cfg) -> dict:
+    """Field specs and current values of a config, for the page's form."""
+    specs = field_specs(cfg)
+    return {"field_specs": [{"name": n, "key": k, "kind": kind, "unit": u, "doc": d} for n, k, kind, u, d in specs],
+            "fields": {n: (list(getattr(cfg, n)) if kind == "point" else getattr(cfg, n))
+                       for n, _k, kind, _u, _d in specs},
+            "name": cfg.name, "family": cfg.family, "total_mass_kg": float(cfg.total_mass)}
+
+
 def chassis_names() -> list[str]:
     from rcast_jax.chassis import families
     return sorted(p.stem for p in (families.config_dir() / "chassis").glob("*.toml"))
-
-
-def _default_body_size(cfg) -> tuple:
-    wheelbase = cfg.front_wheel[0] + cfg.bogie_pivot[0] - cfg.rear_wheel[0]
-    return (max(abs(wheelbase), 0.1), 0.75 * cfg.track, 0.2)
-
-
-def chassis_to_dict(cfg, include_size: bool = True) -> dict:
-    """The TOML structure of a rocker-bogie config (inverse of ``rocker_bogie.from_table``)."""
-    fl = lambda v: [float(x) for x in v]  # noqa: E731
-    body = {"mass": float(cfg.body_mass), "com": fl(cfg.body_com)}
-    if include_size:
-        body["size"] = fl(cfg.body_size)
-    return {
-        "family": cfg.family, "name": cfg.name, "gravity": float(cfg.gravity), "track": float(cfg.track),
-        "body": body,
-        "rocker": {"mass": float(cfg.rocker_mass), "com": fl(cfg.rocker_com), "rear_wheel": fl(cfg.rear_wheel),
-                   "bogie_pivot": fl(cfg.bogie_pivot)},
-        "bogie": {"mass": float(cfg.bogie_mass), "com": fl(cfg.bogie_com), "middle_wheel": fl(cfg.middle_wheel),
-                  "front_wheel": fl(cfg.front_wheel)},
-        "wheels": {"radius": float(cfg.wheel_radius), "width": float(cfg.wheel_width),
-                   "mass": float(cfg.wheel_mass), "grousers": int(cfg.grousers),
-                   "grouser_height": float(cfg.grouser_height)},
-        "suspension": {"differential_stiffness": float(cfg.differential_stiffness),
-                       "differential_damping": float(cfg.differential_damping),
-                       "joint_damping": float(cfg.joint_damping), "wheel_armature": float(cfg.wheel_armature),
-                       "link_thickness": float(cfg.link_thickness), "lock": list(cfg.lock)},
-    }
 
 
 def _toml_value(v: Any) -> str:
@@ -183,46 +200,59 @@ def _toml_value(v: Any) -> str:
 
 
 def to_toml(data: dict, header: str = "") -> str:
-    """TOML text of a dict of scalars and one level of tables."""
+    """TOML text of a dict of scalars, arrays and (nested) tables."""
     lines = [f"# {h}" for h in header.splitlines()] if header else []
-    for k, v in data.items():
-        if not isinstance(v, dict):
-            lines.append(f"{k} = {_toml_value(v)}")
-    for k, v in data.items():
-        if isinstance(v, dict):
-            lines.append("")
-            lines.append(f"[{k}]")
-            lines.extend(f"{kk} = {_toml_value(vv)}" for kk, vv in v.items())
+
+    def table(d: dict, prefix: str):
+        for k, v in d.items():
+            if not isinstance(v, dict):
+                lines.append(f"{k} = {_toml_value(v)}")
+        for k, v in d.items():
+            if isinstance(v, dict):
+                lines.extend(["", f"[{prefix}{k}]"])
+                table(v, f"{prefix}{k}.")
+
+    table(data, "")
     return "\n".join(lines) + "\n"
 
 
-def chassis_fields(cfg) -> dict:
-    return {name: (list(getattr(cfg, name)) if kind == "point" else getattr(cfg, name))
-            for name, _key, kind, _u, _d in CHASSIS_FIELDS if hasattr(cfg, name)}
+@dataclasses.dataclass
+class Chassis:
+    """A validated chassis config with the TOML data it came from (overrides applied) and its origin."""
+
+    cfg: Any
+    data: dict
+    origin: str
+    text: str  # TOML text that reproduces ``cfg`` with the CLI
+    overrides: dict = dataclasses.field(default_factory=dict)
 
 
-def resolve_chassis(spec: Any):
-    """A validated chassis config from ``{"name": <configs/chassis name>}`` or ``{"toml": text, "filename": f}``."""
+def resolve_chassis(spec: Any) -> Chassis:
+    """A validated chassis from ``{"name": <configs/chassis name>}`` or ``{"toml": text, "filename": f}``."""
     from rcast_jax.chassis import families
     from rcast_jax.core.tomlcfg import table_from_dict
 
     if not isinstance(spec, dict):
         spec = {"name": spec or "rb_val"}
     if spec.get("toml") is not None:
-        filename = _basename(spec.get("filename"), "uploaded.toml")
+        source = _basename(spec.get("filename"), "uploaded.toml")
+        origin = f"upload: {source}"
         text = spec["toml"]
         if not isinstance(text, str):
-            raise ConfigError(filename, None, "is not a text file")
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(filename, None, f"is not valid TOML ({exc})") from None
-        return families.from_table(table_from_dict(data, source=filename)), f"upload: {filename}"
-    name = str(spec.get("name") or "rb_val")
-    known = chassis_names()
-    if name not in known:
-        raise ConfigError("chassis", None, f"'{name}' is not a chassis config", "one of " + ", ".join(known))
-    return families.load_chassis(name), f"configs/chassis/{name}.toml"
+            raise ConfigError(source, None, "is not a text file")
+    else:
+        name = str(spec.get("name") or "rb_val")
+        known = chassis_names()
+        if name not in known:
+            raise ConfigError("chassis", None, f"'{name}' is not a chassis config", "one of " + ", ".join(known))
+        path = families.resolve_chassis_path(name)
+        source, origin, text = str(path), f"configs/chassis/{name}.toml", path.read_text()
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(source, None, f"is not valid TOML ({exc})") from None
+    cfg = families.from_table(table_from_dict(data, source=source))  # the CLI's reader: same checks, same errors
+    return Chassis(cfg, data, origin, text)
 
 
 def parse_overrides(cfg, raw: Any, source: str = "chassis overrides") -> dict:
@@ -231,40 +261,60 @@ def parse_overrides(cfg, raw: Any, source: str = "chassis overrides") -> dict:
         return {}
     if not isinstance(raw, dict):
         raise ConfigError(source, None, "is not an object of field: value")
+    specs = {f[0]: f for f in field_specs(cfg)}
     out = {}
     for key, value in raw.items():
-        if key not in _FIELD or not hasattr(cfg, key):
-            raise ConfigError(source, key, "is not an editable chassis field",
-                              ", ".join(f[0] for f in CHASSIS_FIELDS if hasattr(cfg, f[0])))
-        _name, toml_key, kind, unit, _doc = _FIELD[key]
+        if key not in specs:
+            raise ConfigError(source, key, "is not an editable chassis field", ", ".join(specs))
+        _name, toml_key, kind, unit, _doc = specs[key]
+        label = toml_key or key
         if kind == "point":
             if not isinstance(value, (list, tuple)) or len(value) != 2:
-                raise ConfigError(source, toml_key, f"= {value!r} is not a point (x, z)", f"two numbers [{unit}]")
-            out[key] = tuple(_number(v, source, toml_key, f"a number [{unit}]") for v in value)
+                raise ConfigError(source, label, f"= {value!r} is not a point (x, z)", f"two numbers [{unit}]")
+            out[key] = tuple(_number(v, source, label, f"a number [{unit}]") for v in value)
         elif kind == "int":
-            v = _number(value, source, toml_key, "an integer")
+            v = _number(value, source, label, "an integer")
             if v != int(v):
-                raise ConfigError(source, toml_key, f"= {value!r} is not an integer", "an integer")
+                raise ConfigError(source, label, f"= {value!r} is not an integer", "an integer")
             out[key] = int(v)
         else:
-            out[key] = _number(value, source, toml_key, f"a number [{unit}]")
+            out[key] = _number(value, source, label, f"a number [{unit}]")
     return out
 
 
-def apply_overrides(cfg, overrides: dict, source: str = "chassis overrides"):
-    """``cfg.replace(**overrides)`` after the CLI's own range checks (the TOML reader, errors named by TOML key).
+def apply_overrides(ch: Chassis, overrides: dict, source: str = "chassis overrides") -> Chassis:
+    """The chassis with form overrides applied.
 
-    A body size left at its default (derived from the wheelbase) is re-derived, as the CLI would.
+    Where the family's fields map to TOML keys, the overrides are written into the config's TOML data and
+    read back with the CLI's reader (its range checks and errors, named by TOML key; derived defaults such
+    as the body size follow the new geometry, as for a file); the config equals ``cfg.replace(**overrides)``
+    up to those derived defaults, and the TOML text reproduces it with the CLI. Otherwise
+    ``cfg.replace(**overrides)`` (re-validated by the family) is used.
     """
+    import copy
+
     from rcast_jax.chassis import families
     from rcast_jax.core.tomlcfg import table_from_dict
 
     if not overrides:
-        return cfg
-    size_default = tuple(cfg.body_size) == tuple(_default_body_size(cfg))
-    trial = dataclasses.replace(cfg, **overrides, source=source)
-    checked = families.from_table(table_from_dict(chassis_to_dict(trial, include_size=not size_default), source))
-    return cfg.replace(**overrides, body_size=tuple(checked.body_size), source=source)
+        return ch
+    specs = {f[0]: f for f in field_specs(ch.cfg)}
+    if all(specs[k][1] for k in overrides):
+        data = copy.deepcopy(ch.data)
+        data.setdefault("name", ch.cfg.name)  # keep the name a file without one got from its file name
+        for k, v in overrides.items():
+            *path, leaf = specs[k][1].split(".")
+            d = data
+            for p in path:
+                d = d.setdefault(p, {})
+            d[leaf] = list(v) if isinstance(v, tuple) else v
+        cfg = families.from_table(table_from_dict(data, source))
+        changes = ", ".join(f"{specs[k][1]} = {_toml_value(list(v) if isinstance(v, tuple) else v)}"
+                            for k, v in overrides.items())
+        header = f"Chassis '{cfg.name}': {ch.origin} with GUI overrides ({changes}). SI units."
+        return Chassis(cfg, data, ch.origin, to_toml(data, header), overrides)
+    cfg = ch.cfg.replace(**overrides, source=source)
+    return Chassis(cfg, ch.data, ch.origin, "", overrides)  # no TOML mapping for this family's fields
 
 
 # ------------------------------------------------------------------------------------------ soil
@@ -314,14 +364,26 @@ def parse_soil_overrides(raw: Any, source: str = "soil overrides") -> dict:
 
 
 def resolve_soil(spec: Any):
-    """(soil, info) from ``{"name": <library soil>}`` or ``{"fit_json": text, "filename": f}``, plus
-    optional ``"overrides"`` (re-validated by ``with_overrides``)."""
+    """(soil, info) from ``{"name": <library soil>}``, ``{"fit_json": text, "filename": f}`` (a fit.json) or
+    ``{"soil_toml": text, "filename": f}`` (a soil file), plus optional ``"overrides"`` (``with_overrides``)."""
     from rcast_jax.terramechanics import load_soil, soil_names
     from rcast_jax.terramechanics.params import with_overrides
 
     if not isinstance(spec, dict):
         spec = {"name": spec}
-    if spec.get("fit_json") is not None:
+    if spec.get("soil_toml") is not None:  # a soil file in the configs/soils format
+        from rcast_jax.core.tomlcfg import table_from_dict
+        from rcast_jax.terramechanics.params import soil_from_table
+        filename = _basename(spec.get("filename"), "soil.toml")
+        if not isinstance(spec["soil_toml"], str):
+            raise ConfigError(filename, None, "is not a text file")
+        try:
+            data = tomllib.loads(spec["soil_toml"])
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(filename, None, f"is not valid TOML ({exc})") from None
+        soil = soil_from_table(table_from_dict(data, filename))
+        origin = f"soil TOML upload: {filename}"
+    elif spec.get("fit_json") is not None:
         filename = _basename(spec.get("filename"), "fit.json")
         soil = soil_from_fit_json(spec["fit_json"], filename)
         origin = f"fit.json upload: {filename}"
@@ -369,9 +431,9 @@ def scenario_job(payload: dict) -> Job:
     if name not in registry.names():
         raise ConfigError("scenario", None, f"{name!r} is not a known scenario", ", ".join(registry.names()))
     sc = registry.get(name)
-    cfg, chassis_origin = resolve_chassis(payload.get("chassis"))
-    overrides = parse_overrides(cfg, payload.get("overrides"))
-    cfg = apply_overrides(cfg, overrides)
+    ch = resolve_chassis(payload.get("chassis"))
+    ch = apply_overrides(ch, parse_overrides(ch.cfg, payload.get("overrides")))
+    cfg = ch.cfg
     params = sc.validate(payload.get("params") or {}, source="scenario parameters")
     soil, soil_info = (None, None)
     if sc.needs_soil:
@@ -384,13 +446,11 @@ def scenario_job(payload: dict) -> Job:
         return res.metrics, res.series, res.frames, res.flag
 
     inputs = {"kind": "scenario", "scenario": sc.name, "scenario_title": sc.title,
-              "chassis": {"name": cfg.name, "origin": chassis_origin, "overrides": overrides,
-                          "config": chassis_to_dict(cfg)},
+              "chassis": {"name": cfg.name, "family": cfg.family, "origin": ch.origin, "overrides": ch.overrides,
+                          "toml": ch.data},
               "soil": soil_info, "params": params}
     title = f"{sc.title}: {cfg.name}" + (f" on {soil.name}" if soil is not None else "")
-    header = (f"Chassis '{cfg.name}' as used by an rcast gui run ({chassis_origin}"
-              + (f", overrides: {', '.join(overrides)}" if overrides else "") + ").\nSI units; see configs/chassis.")
-    return Job("scenario", title, inputs, call, chassis_toml=to_toml(chassis_to_dict(cfg), header),
+    return Job("scenario", title, inputs, call, chassis_toml=ch.text or None,
                soil_toml=soil_to_toml(soil_info) if soil_info else None)
 
 
@@ -707,7 +767,7 @@ def _dump(obj: Any) -> bytes:
     return json.dumps(jsonable(obj), indent=1, allow_nan=False).encode()
 
 
-def options() -> dict:
+def options(app: "App | None" = None) -> dict:
     from rcast_jax.scenarios import registry, treads
     from rcast_jax.terramechanics import effect_names, soil_names
     from rcast_jax.terramechanics.effects import get as get_effect
@@ -719,9 +779,8 @@ def options() -> dict:
                      "params": [dataclasses.asdict(p) for p in s.params]})
     eff = [{"name": e, "summary": get_effect(e).summary} for e in effect_names()]
     tr = [{"id": i, **wheel_dict(w)} for i, w in treads.five_treads()]
-    fields = [{"name": n, "key": k, "kind": kind, "unit": u, "doc": d} for n, k, kind, u, d in CHASSIS_FIELDS]
     return jsonable({"chassis": chassis_names(), "soils": list(soil_names()), "scenarios": scen, "effects": eff,
-                     "treads": tr, "chassis_fields": fields})
+                     "treads": tr, "runs_dir": str(app.runs_dir) if app is not None else None})
 
 
 # ------------------------------------------------------------------------------------------ HTTP
@@ -790,17 +849,15 @@ class Handler(BaseHTTPRequestHandler):
         if method == "GET" and rest == ["health"]:
             return ok({"ok": True})
         if method == "GET" and rest == ["options"]:
-            return ok(options())
+            return ok(options(app))
         if method == "GET" and len(rest) == 2 and rest[0] == "chassis":
-            cfg, origin = resolve_chassis({"name": rest[1]})
-            return ok({"name": cfg.name, "origin": origin, "fields": chassis_fields(cfg),
-                       "toml": (Path(cfg.source).read_text() if Path(cfg.source).is_file() else None)})
+            ch = resolve_chassis({"name": rest[1]})
+            return ok({**chassis_form(ch.cfg), "origin": ch.origin, "toml": ch.text})
         if method == "POST" and rest == ["chassis", "check"]:
             body = self._json_body() or {}
-            cfg, origin = resolve_chassis(body.get("chassis"))
-            cfg = apply_overrides(cfg, parse_overrides(cfg, body.get("overrides")))
-            return ok({"name": cfg.name, "origin": origin, "fields": chassis_fields(cfg),
-                       "total_mass_kg": cfg.total_mass})
+            ch = resolve_chassis(body.get("chassis"))
+            ch = apply_overrides(ch, parse_overrides(ch.cfg, body.get("overrides")))
+            return ok({**chassis_form(ch.cfg), "origin": ch.origin})
         if method == "POST" and rest == ["soil", "check"]:
             body = self._json_body() or {}
             soil, info = resolve_soil(body.get("soil"))
@@ -852,8 +909,8 @@ def serve(host: str = "127.0.0.1", port: int = 8765, runs_dir=None) -> int:
     try:
         httpd, app = make_server(host, port, runs_dir)
     except OSError as exc:
-        raise ConfigError("--port", str(port), f"cannot be used on {host} ({exc.strerror or exc})",
-                          "a free port (e.g. --port 0 picks one)") from None
+        raise ConfigError("--port", None, f"= {port} cannot be used on {host} ({exc.strerror or exc})",
+                          "a free port (--port 0 picks one)") from None
     h, p = httpd.server_address[:2]
     print(f"rcast gui: serving on http://{h}:{p}/  (runs in {app.runs_dir}; Ctrl-C stops)", flush=True)
     try:

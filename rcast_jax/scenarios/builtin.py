@@ -21,6 +21,8 @@ def _step_descent() -> Scenario:
         frames = frames_from_xpos(rover.layout, m, res.frames, res.z, cfg.wheel_radius,
                                   terrain_lib.step(s.step_height, 0.0, "+x"))
         flag = None if np.all(np.isfinite(res.mu_dynamic)) else "non-finite mu (the controller lost the rover)"
+        if flag is None and np.nanmax(np.abs(res.mu_dynamic)) >= s.mu_limit - 1e-9:
+            flag = "the mu controller saturated (the rover left the set points)"
         return ScenarioResult(
             metrics={"max_mu_quasistatic": float(np.nanmax(res.mu_quasistatic)),
                      "max_mu_dynamic": float(np.nanmax(res.mu_dynamic)),
@@ -64,3 +66,132 @@ def _testbed() -> Scenario:
                 Param("slip_max", 0.7, -0.9, 0.95, "-", "last slip"),
                 Param("slips", 12, 2, 60, "-", "number of slips")),
         needs_soil=True, runner=run)
+
+
+def _trace_result(metrics, traces, rover0, m, terrain, cfg, dt, every, flag):
+    """ScenarioResult from a single-environment trace (batch of one)."""
+    tr = {k: np.asarray(v)[0] for k, v in traces.items()}
+    t = (np.arange(len(tr["x"])) + 1) * every * dt
+    series = {"t": t, "x_m": tr["x"], "z_m": tr["z"], "pitch_deg": np.degrees(tr["pitch"]),
+              "wheel_load_N": tr["wheel_load_N"], "sinkage_m": tr["sinkage_m"], "slip": tr["slip"],
+              "wheel_torque_Nm": tr["torque_Nm"]}
+    if np.any(tr["pull_N"] != 0):
+        series["drawbar_pull_N"] = tr["pull_N"]
+    frames = frames_from_xpos(rover0.layout, m, tr["xpos"], t, cfg.wheel_radius, terrain)
+    return ScenarioResult(metrics=metrics, series=series, frames=frames, flag=flag)
+
+
+def _single(cfg, p, batch_fn, terrain, **kw):
+    from rcast_jax.scenarios.rover_runs import DriveSettings
+    every = 20
+    settings = DriveSettings(dt=5e-4, duration=p["duration_s"], average_time=min(1.5, 0.5 * p["duration_s"]),
+                             rim_speed=p.get("rim_speed_m_s", 0.2), record_every=every, **kw)
+    res, traces, rover0, m = batch_fn(settings)
+    flag = res["flag_reason"].reshape(-1)[0]
+    metrics = {k: float(np.asarray(v).reshape(-1)[0]) for k, v in res.items() if k not in ("flag", "flag_reason")}
+    return _trace_result(metrics, traces, rover0, m, terrain, cfg, settings.dt, every, flag)
+
+
+_DRIVE_PARAMS = (Param("rim_speed_m_s", 0.2, 0.01, 2.0, "m/s", "commanded wheel rim speed"),
+                 Param("duration_s", 5.0, 0.2, 60.0, "s", "simulated time"))
+
+
+@register
+def _flat_drive() -> Scenario:
+    def run(cfg, soil, p, progress):
+        from rcast_jax import terrain as terrain_lib
+        from rcast_jax.scenarios import mobility
+        out = _single(cfg, p, lambda s: mobility.batch_flat_drive([cfg], [soil], settings=s), terrain_lib.flat(0.0))
+        if progress:
+            progress(1, 1)
+        return out
+
+    return Scenario(name="flat_drive", title="Straight drive on flat soft soil",
+                    description="Wheels driven at a rim speed on flat soil: forward speed, slip, sinkage, motor power.",
+                    params=_DRIVE_PARAMS, needs_soil=True, runner=run)
+
+
+@register
+def _drawbar_pull() -> Scenario:
+    def run(cfg, soil, p, progress):
+        from rcast_jax import terrain as terrain_lib
+        from rcast_jax.scenarios import mobility
+        out = _single(cfg, p, lambda s: mobility.batch_drawbar_pull([cfg], [soil], slip=p["slip"], settings=s),
+                      terrain_lib.flat(0.0), pull=True)
+        if progress:
+            progress(1, 1)
+        return out
+
+    return Scenario(name="drawbar_pull", title="Full-rover drawbar pull on soft soil",
+                    description="The chassis is held at v = r omega (1 - s); the holding force is the drawbar pull.",
+                    params=_DRIVE_PARAMS + (Param("slip", 0.2, 0.0, 0.9, "-", "imposed slip"),), needs_soil=True,
+                    runner=run)
+
+
+@register
+def _slope_climb() -> Scenario:
+    def run(cfg, soil, p, progress):
+        from rcast_jax import terrain as terrain_lib
+        from rcast_jax.scenarios import mobility
+        angles = np.linspace(0.0, p["max_angle_deg"], int(p["angles"]))
+        res, _, _, _ = mobility.batch_slope_climb([cfg], [soil], angles_deg=angles, rim_speed=p["rim_speed_m_s"],
+                                                  duration=p["duration_s"])
+        one = _single(cfg, {**p}, lambda s: mobility.batch_flat_drive(
+            [cfg], [soil], settings=s.__class__(**{**s.__dict__})), terrain_lib.slope(0.0))
+        one.metrics = {"max_slope_deg": float(res["max_slope_deg"].reshape(-1)[0]),
+                       "speed_at_max_m_s": float(res["speed_at_max_m_s"].reshape(-1)[0])}
+        one.flag = res["flag_reason"].reshape(-1)[0]
+        if progress:
+            progress(1, 1)
+        return one
+
+    return Scenario(name="slope_climb", title="Slope climb on soft soil (largest gradeable slope)",
+                    description="Drive uphill on inclines from 0 to the maximum angle (a batched grid); the largest "
+                                "slope climbed at >= 25 % of the rim speed. Trace: the drive on level soil.",
+                    params=_DRIVE_PARAMS + (Param("max_angle_deg", 30.0, 1.0, 60.0, "deg", "largest angle tried"),
+                                            Param("angles", 7, 2, 40, "-", "angles in the grid")),
+                    needs_soil=True, runner=run)
+
+
+@register
+def _step_climb() -> Scenario:
+    def run(cfg, soil, p, progress):
+        from rcast_jax import terrain as terrain_lib
+        from rcast_jax.scenarios import mobility
+        from rcast_jax.scenarios.rover_runs import DriveSettings
+        heights = np.linspace(0.25, p["max_height_over_diameter"], int(p["heights"])) * 2 * cfg.wheel_radius
+        settings = DriveSettings(dt=5e-4, duration=p["duration_s"], rim_speed=p["rim_speed_m_s"], max_torque=60.0)
+        res, _, _, _ = mobility.batch_step_climb([cfg], heights_m=heights, mu=p["mu"], settings=settings)
+        h = float(res["max_step_m"].reshape(-1)[0])
+        show = h if h > 0 else float(heights[0])
+        edge = mobility._front_minus_rear(cfg) + cfg.wheel_radius + 0.05
+        one = _single(cfg, p, lambda s: mobility.batch_step_climb([cfg], heights_m=[show], mu=p["mu"], settings=s),
+                      terrain_lib.step(show, edge, "+x"), max_torque=60.0)
+        one.metrics = {"max_step_m": h, "max_step_over_diameter": h / (2 * cfg.wheel_radius),
+                       "mu_needed_quasistatic_at_max_step": mobility.step_climb_mu_needed(cfg, show)}
+        if progress:
+            progress(1, 1)
+        return one
+
+    return Scenario(name="step_climb", title="Step climb on rigid ground (largest step, mu it needs)",
+                    description="Drive at steps of increasing height (a batched grid) with Coulomb friction mu; the "
+                                "largest step climbed, and the quasi-static mu needed to lift the front wheels.",
+                    params=(Param("mu", 0.7, 0.05, 2.0, "-", "wheel-step friction coefficient"),
+                            Param("max_height_over_diameter", 1.5, 0.3, 3.0, "-", "largest step tried / wheel diameter"),
+                            Param("heights", 6, 2, 30, "-", "step heights in the grid"),
+                            Param("rim_speed_m_s", 0.2, 0.01, 2.0, "m/s", "commanded wheel rim speed"),
+                            Param("duration_s", 8.0, 0.5, 60.0, "s", "simulated time per step")),
+                    needs_soil=False, runner=run)
+
+
+@register
+def _tipover() -> Scenario:
+    def run(cfg, soil, p, progress):
+        from rcast_jax.scenarios import mobility
+        if progress:
+            progress(1, 1)
+        return ScenarioResult(metrics=mobility.tipover_angles(cfg), series={"t": np.zeros(1)})
+
+    return Scenario(name="tipover", title="Static tip-over angle",
+                    description="Tilt at which the centre of mass leaves the support polygon (lateral, longitudinal).",
+                    params=(), needs_soil=False, runner=run)

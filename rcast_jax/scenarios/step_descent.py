@@ -46,6 +46,7 @@ class StepDescentSettings:
     n_points: int = 29
     dt: float = 2.0e-4
     ramp_time: float = 0.3
+    ramp_speed: float = 0.033  # [m/s] fastest set-point ramp (0.01 m in 0.3 s)
     settle_time: float = 2.0
     average_time: float = 0.5
     initial_time: float = 0.5
@@ -94,8 +95,10 @@ def make_runner(cfg, s: StepDescentSettings):
     r = cfg.wheel_radius
     q0 = families.family(cfg.family).flat_qpos(cfg, rover.layout, ground_z=s.step_height, rear_x=s.start_x, depth=0.0)
     hold = jnp.asarray(q0[list(rover.layout.wheel_qpos)])
-    n_ramp = int(round(s.ramp_time / s.dt))
-    n_total = int(round((s.ramp_time + s.settle_time) / s.dt))
+    # ramp between set points no faster than ramp_speed (large jumps launch the rover off the corner)
+    ramp_time = max(s.ramp_time, (s.step_height / (s.n_points + 1)) / s.ramp_speed)
+    n_ramp = int(round(ramp_time / s.dt))
+    n_total = int(round((ramp_time + s.settle_time) / s.dt))
     n_avg = int(round(s.average_time / s.dt))
     rear = jnp.asarray([i for i, n in enumerate(rover.layout.wheel_names) if n.startswith("rear")])
 
@@ -127,7 +130,7 @@ def make_runner(cfg, s: StepDescentSettings):
         frac = jnp.clip(k / max(n_ramp, 1), 0.0, 1.0)
         smooth = 0.5 - 0.5 * jnp.cos(math.pi * frac)
         zt = z_from + (z_to - z_from) * smooth
-        dzt = jnp.where(k < n_ramp, (z_to - z_from) * 0.5 * math.pi * jnp.sin(math.pi * frac) / s.ramp_time, 0.0)
+        dzt = jnp.where(k < n_ramp, (z_to - z_from) * 0.5 * math.pi * jnp.sin(math.pi * frac) / ramp_time, 0.0)
 
         def body(ln, x):
             return lane_step(ln, x[0], x[1])

@@ -85,7 +85,7 @@ def make_cases(soils: Sequence[Soil], wheels: Sequence[Wheel], loads, slips, set
                         e = rng.standard_normal(3) * settings.variability
                         s = soil.set(k_phi=soil.k_phi * (1 + e[0]), cohesion=soil.cohesion * (1 + e[1]),
                                      friction_angle_deg=soil.friction_angle_deg * (1 + e[2]))
-                        items.append(Case(soil=s, wheel=wheel, load=jnp.asarray(float(load)),
+                        items.append(Case(soil=s.replace(name="soil"), wheel=wheel, load=jnp.asarray(float(load)),
                                           slip=jnp.asarray(float(slip))))
                         labels.append((si, wi, float(load), float(slip), t))
     batch = jax.tree_util.tree_map(lambda *xs: jnp.stack([jnp.asarray(x, dtype=float) for x in xs]), *items)

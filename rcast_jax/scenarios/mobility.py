@@ -1,0 +1,223 @@
+"""Mobility scenarios on full rovers, batched: flat soft-soil drive, slope climb, drawbar pull, step climb,
+static tip-over. Each ``batch_*`` takes a list of chassis variants (one structure) and soils and returns
+metric arrays of shape (n_variants, n_soils); the registry entries run a single case with traces.
+
+Conventions: wheel-soil forces from the terramechanics model (base + ``grouser_thrust``, so grousered
+treads count; a smooth wheel's lug term is exactly zero), rigid obstacles by penalty contact with
+regularised Coulomb friction. SI units; metric names end in their unit.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax.numpy as jnp
+import numpy as np
+
+from rcast_jax import terrain as terrain_lib
+from rcast_jax.contact import Coulomb, RigidPenalty
+from rcast_jax.contact.soil import SoilContact
+from rcast_jax.scenarios.rover_runs import DriveSettings, Env, flag_names, gravity_vector, initial_pose, make_kernel, \
+    stack_envs
+from rcast_jax.terramechanics import ModelSpec, Wheel
+
+SOIL_SPEC = ModelSpec(effects=("grouser_thrust",), quad_order=8)  # order 8: 2e-7 relative quadrature error
+SOIL_DAMPING = 300.0  # [N s/m] sinkage-rate damping per wheel (dissipation of the soil, SCM-like)
+
+
+def tread(cfg) -> Wheel:
+    f = lambda x: jnp.asarray(float(x))  # noqa: E731
+    return Wheel(radius=f(cfg.wheel_radius), width=f(cfg.wheel_width), grouser_count=f(cfg.grousers),
+                 grouser_height=f(cfg.grouser_height), grouser_angle_deg=f(0.0), semi_spherical=f(0.0))
+
+
+def _soil_ground(cfg, soil):
+    # the name is static tree metadata: unify it so that different soils stack into one batch
+    return SoilContact(soil=soil.replace(name="soil"), wheel=tread(cfg), damping=jnp.asarray(SOIL_DAMPING), spec=SOIL_SPEC)
+
+
+def _run(cfgs, make_env, conditions, settings: DriveSettings):
+    """Build envs for every (variant, condition), run one batch, return (results dict, traces, kernel info)."""
+    run, rover0, m = make_kernel(cfgs[0], settings)
+    envs = [make_env(cfg, rover0.layout, c) for cfg in cfgs for c in conditions]
+    out, traces = run(stack_envs(envs))
+    out = {k: np.asarray(v) for k, v in out.items()}
+    return out, traces, rover0, m
+
+
+def _reshape(x, n_var, n_cond):
+    return np.asarray(x).reshape((n_var, n_cond) + np.shape(x)[1:])
+
+
+# ------------------------------------------------------------------------------------------- flat drive
+def batch_flat_drive(cfgs, soils, rim_speed=0.2, duration=5.0, settings: DriveSettings | None = None):
+    """Straight drive on flat soft soil at a commanded rim speed: speed, slip, sinkage, motor power."""
+    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4)
+    flat = terrain_lib.flat(0.0)
+
+    def env(cfg, layout, soil):
+        q0 = initial_pose(cfg, layout, 0.0, 0.0, depth=0.0)
+        return Env(params=cfg.params(), ground=_soil_ground(cfg, soil), terrain=flat,
+                   gravity=jnp.asarray(gravity_vector(cfg.gravity)), slip=jnp.asarray(0.0), q0=jnp.asarray(q0))
+
+    out, traces, rover0, m = _run(cfgs, env, soils, s)
+    nv, ns = len(cfgs), len(soils)
+    res = {k: _reshape(out[k], nv, ns) for k in ("speed_m_s", "slip", "sinkage_m", "power_W", "flag")}
+    weight = np.array([c.total_mass * c.gravity for c in cfgs])[:, None]
+    res["cost_of_transport"] = res["power_W"] / (weight * np.maximum(res["speed_m_s"], 1e-6))
+    return _finish(res), traces, rover0, m
+
+
+# ------------------------------------------------------------------------------------------- slope climb
+def batch_slope_climb(cfgs, soils, angles_deg=(0, 5, 10, 15, 20, 25, 30), rim_speed=0.2, duration=5.0,
+                      settings: DriveSettings | None = None):
+    """Largest gradeable slope: drive uphill on each incline (gravity tilted; an infinite slope); a slope
+    is climbed when the mean uphill speed over the last 1.5 s is at least 25 % of the rim speed."""
+    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4)
+    flat = terrain_lib.flat(0.0)
+    conds = [(soil, a) for soil in soils for a in angles_deg]
+
+    def env(cfg, layout, c):
+        soil, a = c
+        q0 = initial_pose(cfg, layout, 0.0, 0.0, depth=0.0)
+        return Env(params=cfg.params(), ground=_soil_ground(cfg, soil), terrain=flat,
+                   gravity=jnp.asarray(gravity_vector(cfg.gravity, math.radians(a))), slip=jnp.asarray(0.0),
+                   q0=jnp.asarray(q0))
+
+    out, traces, rover0, m = _run(cfgs, env, conds, s)
+    nv, ns, na = len(cfgs), len(soils), len(angles_deg)
+    speed = out["speed_m_s"].reshape(nv, ns, na)
+    flag = out["flag"].reshape(nv, ns, na)
+    ok = (speed >= 0.25 * s.rim_speed) & (flag == 0)
+    ang = np.asarray(angles_deg, dtype=float)
+    max_slope = np.where(ok.any(-1), np.max(np.where(ok, ang, -np.inf), axis=-1), np.nan)
+    return _finish({"max_slope_deg": max_slope, "speed_at_max_m_s": np.nanmax(np.where(ok, speed, np.nan), -1)
+                    if ok.any() else np.full((nv, ns), np.nan),
+                    "flag": np.where((flag > 0).all(-1), flag.max(-1), 0)}), traces, rover0, m
+
+
+# ------------------------------------------------------------------------------------------- drawbar pull
+def batch_drawbar_pull(cfgs, soils, slip=0.2, rim_speed=0.2, duration=5.0, settings: DriveSettings | None = None):
+    """Full-rover drawbar pull: the chassis is held at v = r omega (1 - s) by a horizontal force; the
+    force it takes (positive: the rover pulls) is the drawbar pull at slip s."""
+    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4, pull=True)
+    flat = terrain_lib.flat(0.0)
+
+    def env(cfg, layout, soil):
+        q0 = initial_pose(cfg, layout, 0.0, 0.0, depth=0.0)
+        return Env(params=cfg.params(), ground=_soil_ground(cfg, soil), terrain=flat,
+                   gravity=jnp.asarray(gravity_vector(cfg.gravity)), slip=jnp.asarray(float(slip)), q0=jnp.asarray(q0))
+
+    out, traces, rover0, m = _run(cfgs, env, soils, s)
+    nv, ns = len(cfgs), len(soils)
+    dp = _reshape(out["drawbar_pull_N"], nv, ns)
+    weight = np.array([c.total_mass * c.gravity for c in cfgs])[:, None]
+    return _finish({"drawbar_pull_N": dp, "drawbar_pull_over_weight": dp / weight,
+                    "sinkage_m": _reshape(out["sinkage_m"], nv, ns), "flag": _reshape(out["flag"], nv, ns)}), \
+        traces, rover0, m
+
+
+# ------------------------------------------------------------------------------------------- step climb
+def batch_step_climb(cfgs, heights_m=None, mu=0.7, rim_speed=0.2, duration=8.0, settings: DriveSettings | None = None):
+    """Largest step climbed on rigid ground with Coulomb friction mu: the rover drives at a step of each
+    height (front wheels 5 cm short of the face); climbed when every wheel ends on the upper level."""
+    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4, max_torque=60.0)
+    r_max = max(c.wheel_radius for c in cfgs)
+    heights = list(heights_m) if heights_m is not None else list(np.round(np.linspace(0.25, 2.0, 8) * r_max, 4))
+    ground = RigidPenalty(stiffness=jnp.asarray(2.0e5), damping=jnp.asarray(1.5e3),
+                          tangential=Coulomb(mu=jnp.asarray(float(mu)), v_smooth=jnp.asarray(0.02)))
+
+    def env(cfg, layout, h):
+        q0 = initial_pose(cfg, layout, 0.0, 0.0, depth=0.0)
+        # put the front wheel centres 5 cm + r short of the step face at x = edge
+        span = _front_minus_rear(cfg)
+        edge = span + cfg.wheel_radius + 0.05
+        return Env(params=cfg.params(), ground=ground, terrain=terrain_lib.step(float(h), edge_x=edge, upper="+x"),
+                   gravity=jnp.asarray(gravity_vector(cfg.gravity)), slip=jnp.asarray(0.0), q0=jnp.asarray(q0))
+
+    out, traces, rover0, m = _run(cfgs, env, heights, s)
+    nv, nh = len(cfgs), len(heights)
+    centres = out["wheel_centres"].reshape(nv, nh, -1, 3)
+    edges = np.array([[_front_minus_rear(c) + c.wheel_radius + 0.05 for _ in heights] for c in cfgs])
+    hh = np.asarray(heights)[None, :]
+    radius = np.array([c.wheel_radius for c in cfgs])[:, None]
+    on_top = (centres[..., 0] > edges[..., None] + 0.0) & (centres[..., 2] > (hh + 0.5 * radius)[..., None])
+    ok = on_top.all(-1) & (out["flag"].reshape(nv, nh) == 0)
+    hmax = np.where(ok.any(-1), np.max(np.where(ok, hh, -np.inf), axis=-1), 0.0)
+    diam = 2 * radius[:, 0]
+    return _finish({"max_step_m": hmax, "max_step_over_diameter": hmax / diam,
+                    "flag": np.where((out["flag"].reshape(nv, nh) > 0).all(-1), out["flag"].reshape(nv, nh).max(-1),
+                                     0)}), traces, rover0, m
+
+
+def _front_minus_rear(cfg) -> float:
+    from rcast_jax.chassis.rocker_bogie import planar_wheel_centres, pose_for_heights
+    q = _qs(cfg)
+    pitch, bog = pose_for_heights(q, 0.0, 0.0, 0.0)
+    c = planar_wheel_centres(q, pitch, bog)
+    return float(c["front"][0] - c["rear"][0])
+
+
+def _qs(cfg):
+    from rcast_jax.chassis import families
+    return families.family(cfg.family).quasistatic_config(cfg)
+
+
+def step_climb_mu_needed(cfg, height: float, n: int = 40) -> float:
+    """Quasi-static friction coefficient needed to lift the front wheels up a step of ``height``
+    (front wheel against the face, then on the corner; rear and middle wheels on the lower level):
+    max over the climb of the mu of static equilibrium. Rocker-bogie analysis of the equivalent geometry."""
+    from rcast_jax.analysis import quasistatic
+    q = _qs(cfg)
+    r = q.wheel_radius
+    mus = []
+    for z in np.linspace(0.0, height, n + 2)[1:-1]:
+        if height - z > r:
+            alpha = 0.5 * math.pi
+        else:
+            alpha = math.acos(max(-1.0, min(1.0, (z + r - height) / r)))
+        try:
+            mus.append(quasistatic.solve(q, (0.0, 0.0, z), (0.0, 0.0, alpha)).mu)
+        except ValueError:
+            return float("nan")
+    return float(max(mus))
+
+
+# ------------------------------------------------------------------------------------------- tip-over
+def tipover_angles(cfg) -> dict:
+    """Static tip-over angles [deg] on flat ground from the support polygon and the centre of mass:
+    about a side (lateral) and about the front or rear axle line (longitudinal), atan(edge distance / COM
+    height). The COM is MuJoCo's subtree centre of mass of the flat-ground pose."""
+    import mujoco
+
+    from rcast_jax.chassis import mj_model
+    from rcast_jax.chassis.model import build_rover
+    rover, m = build_rover(cfg)
+    d = mujoco.MjData(m)
+    d.qpos[:] = initial_pose(cfg, rover.layout, 0.0, 0.0)
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    com = d.subtree_com[rover.layout.chassis_body].copy()
+    wc = d.xpos[list(rover.layout.wheel_body)].copy()
+    contacts = wc - np.array([0.0, 0.0, cfg.wheel_radius])
+    h = com[2] - contacts[:, 2].mean()
+    y_left, y_right = contacts[:, 1].max(), contacts[:, 1].min()
+    x_front, x_rear = contacts[:, 0].max(), contacts[:, 0].min()
+    lateral = math.degrees(math.atan2(min(y_left - com[1], com[1] - y_right), h))
+    longitudinal = math.degrees(math.atan2(min(x_front - com[0], com[0] - x_rear), h))
+    del mj_model
+    return {"tipover_lateral_deg": lateral, "tipover_longitudinal_deg": longitudinal,
+            "com_height_m": float(h), "tipover_min_deg": min(lateral, longitudinal)}
+
+
+def _finish(res: dict) -> dict:
+    """NaN the metrics of flagged environments, add readable flag names."""
+    flag = np.asarray(res.pop("flag"))
+    for k, v in res.items():
+        res[k] = np.where(flag > 0, np.nan, np.asarray(v, dtype=float))
+    res["flag"] = flag
+    res["flag_reason"] = np.array(flag_names(flag), dtype=object).reshape(flag.shape)
+    return res
+
+
+del dataclasses
