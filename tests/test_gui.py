@@ -335,6 +335,7 @@ def test_browser_testbed_page_with_uploaded_fit_json(page, srv):
     page.wait_for_function("document.querySelector('#tb-soil-select').value === '__upload__'")
     page.wait_for_function("document.querySelector('#tb-soil-info').textContent.includes('fitted_soil')")
     page.select_option("#tb-tread", "g18_straight")
+    assert page.is_hidden("#tb-custom")  # the custom-wheel fields only show for 'custom'
     page.fill("#tb-load", "40")
     page.fill("#tb-slips", "0.1, 0.3, 0.5, 0.7")
     assert page.is_checked("#tb-effects input[value='grouser_thrust']")
@@ -350,6 +351,7 @@ def test_browser_testbed_page_with_uploaded_fit_json(page, srv):
     shot(page, "testbed.png")
     # a custom wheel with a bad radius: the make_wheel message, and the page keeps working
     page.select_option("#tb-tread", "custom")
+    assert page.is_visible("#tb-radius")
     page.fill("#tb-radius", "-0.2")
     page.click("#tb-run")
     page.wait_for_selector("#tb-error:not([hidden])")

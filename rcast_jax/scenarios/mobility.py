@@ -18,7 +18,7 @@ from rcast_jax import terrain as terrain_lib
 from rcast_jax.contact import Coulomb, RigidPenalty
 from rcast_jax.contact.soil import SoilContact
 from rcast_jax.scenarios.rover_runs import DriveSettings, Env, flag_names, gravity_vector, initial_pose, make_kernel, \
-    stack_envs
+    run_sharded, stack_envs
 from rcast_jax.terramechanics import ModelSpec, Wheel
 
 SOIL_SPEC = ModelSpec(effects=("grouser_thrust",), quad_order=8)  # order 8: 2e-7 relative quadrature error
@@ -36,11 +36,14 @@ def _soil_ground(cfg, soil):
     return SoilContact(soil=soil.replace(name="soil"), wheel=tread(cfg), damping=jnp.asarray(SOIL_DAMPING), spec=SOIL_SPEC)
 
 
-def _run(cfgs, make_env, conditions, settings: DriveSettings):
-    """Build envs for every (variant, condition), run one batch, return (results dict, traces, kernel info)."""
-    run, rover0, m = make_kernel(cfgs[0], settings)
+def _run(cfgs, make_env, conditions, settings: DriveSettings, base=None):
+    """Build envs for every (variant, condition), run one batch, return (results dict, traces, kernel info).
+
+    ``base``: the config whose structure compiles the kernel (default: the first variant); passing the same
+    base for every shard of a sweep reuses one compiled program."""
+    run, rover0, m = make_kernel(base or cfgs[0], settings)
     envs = [make_env(cfg, rover0.layout, c) for cfg in cfgs for c in conditions]
-    out, traces = run(stack_envs(envs))
+    out, traces = run_sharded(run, stack_envs(envs))
     out = {k: np.asarray(v) for k, v in out.items()}
     return out, traces, rover0, m
 
@@ -50,7 +53,7 @@ def _reshape(x, n_var, n_cond):
 
 
 # ------------------------------------------------------------------------------------------- flat drive
-def batch_flat_drive(cfgs, soils, rim_speed=0.2, duration=5.0, settings: DriveSettings | None = None):
+def batch_flat_drive(cfgs, soils, rim_speed=0.2, duration=5.0, settings: DriveSettings | None = None, base=None):
     """Straight drive on flat soft soil at a commanded rim speed: speed, slip, sinkage, motor power."""
     s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4)
     flat = terrain_lib.flat(0.0)
@@ -60,7 +63,7 @@ def batch_flat_drive(cfgs, soils, rim_speed=0.2, duration=5.0, settings: DriveSe
         return Env(params=cfg.params(), ground=_soil_ground(cfg, soil), terrain=flat,
                    gravity=jnp.asarray(gravity_vector(cfg.gravity)), slip=jnp.asarray(0.0), q0=jnp.asarray(q0))
 
-    out, traces, rover0, m = _run(cfgs, env, soils, s)
+    out, traces, rover0, m = _run(cfgs, env, soils, s, base)
     nv, ns = len(cfgs), len(soils)
     res = {k: _reshape(out[k], nv, ns) for k in ("speed_m_s", "slip", "sinkage_m", "power_W", "flag")}
     weight = np.array([c.total_mass * c.gravity for c in cfgs])[:, None]
@@ -70,7 +73,7 @@ def batch_flat_drive(cfgs, soils, rim_speed=0.2, duration=5.0, settings: DriveSe
 
 # ------------------------------------------------------------------------------------------- slope climb
 def batch_slope_climb(cfgs, soils, angles_deg=(0, 5, 10, 15, 20, 25, 30), rim_speed=0.2, duration=5.0,
-                      settings: DriveSettings | None = None):
+                      settings: DriveSettings | None = None, base=None):
     """Largest gradeable slope: drive uphill on each incline (gravity tilted; an infinite slope); a slope
     is climbed when the mean uphill speed over the last 1.5 s is at least 25 % of the rim speed."""
     s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4)
@@ -84,7 +87,7 @@ def batch_slope_climb(cfgs, soils, angles_deg=(0, 5, 10, 15, 20, 25, 30), rim_sp
                    gravity=jnp.asarray(gravity_vector(cfg.gravity, math.radians(a))), slip=jnp.asarray(0.0),
                    q0=jnp.asarray(q0))
 
-    out, traces, rover0, m = _run(cfgs, env, conds, s)
+    out, traces, rover0, m = _run(cfgs, env, conds, s, base)
     nv, ns, na = len(cfgs), len(soils), len(angles_deg)
     speed = out["speed_m_s"].reshape(nv, ns, na)
     flag = out["flag"].reshape(nv, ns, na)
@@ -97,7 +100,7 @@ def batch_slope_climb(cfgs, soils, angles_deg=(0, 5, 10, 15, 20, 25, 30), rim_sp
 
 
 # ------------------------------------------------------------------------------------------- drawbar pull
-def batch_drawbar_pull(cfgs, soils, slip=0.2, rim_speed=0.2, duration=5.0, settings: DriveSettings | None = None):
+def batch_drawbar_pull(cfgs, soils, slip=0.2, rim_speed=0.2, duration=5.0, settings: DriveSettings | None = None, base=None):
     """Full-rover drawbar pull: the chassis is held at v = r omega (1 - s) by a horizontal force; the
     force it takes (positive: the rover pulls) is the drawbar pull at slip s."""
     s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4, pull=True)
@@ -108,7 +111,7 @@ def batch_drawbar_pull(cfgs, soils, slip=0.2, rim_speed=0.2, duration=5.0, setti
         return Env(params=cfg.params(), ground=_soil_ground(cfg, soil), terrain=flat,
                    gravity=jnp.asarray(gravity_vector(cfg.gravity)), slip=jnp.asarray(float(slip)), q0=jnp.asarray(q0))
 
-    out, traces, rover0, m = _run(cfgs, env, soils, s)
+    out, traces, rover0, m = _run(cfgs, env, soils, s, base)
     nv, ns = len(cfgs), len(soils)
     dp = _reshape(out["drawbar_pull_N"], nv, ns)
     weight = np.array([c.total_mass * c.gravity for c in cfgs])[:, None]
@@ -118,36 +121,46 @@ def batch_drawbar_pull(cfgs, soils, slip=0.2, rim_speed=0.2, duration=5.0, setti
 
 
 # ------------------------------------------------------------------------------------------- step climb
-def batch_step_climb(cfgs, heights_m=None, mu=0.7, rim_speed=0.2, duration=8.0, settings: DriveSettings | None = None):
+def batch_step_climb(cfgs, heights_m=None, mu=0.7, rim_speed=0.2, duration=8.0, settings: DriveSettings | None = None,
+                     fractions=None, base=None):
     """Largest step climbed on rigid ground with Coulomb friction mu: the rover drives at a step of each
-    height (front wheels 5 cm short of the face); climbed when every wheel ends on the upper level."""
+    height (front wheels 5 cm short of the face); climbed when every wheel ends on the upper level.
+
+    Heights: absolute ``heights_m`` (the same for every variant) or ``fractions`` of each variant's wheel
+    diameter (default 0.25 ... 2.0 in 8 steps)."""
     s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4, max_torque=60.0)
-    r_max = max(c.wheel_radius for c in cfgs)
-    heights = list(heights_m) if heights_m is not None else list(np.round(np.linspace(0.25, 2.0, 8) * r_max, 4))
+    if heights_m is not None:
+        conds = [("abs", float(h)) for h in heights_m]
+    else:
+        conds = [("rel", float(f)) for f in (fractions if fractions is not None else np.linspace(0.25, 2.0, 8))]
     ground = RigidPenalty(stiffness=jnp.asarray(2.0e5), damping=jnp.asarray(1.5e3),
                           tangential=Coulomb(mu=jnp.asarray(float(mu)), v_smooth=jnp.asarray(0.02)))
 
-    def env(cfg, layout, h):
+    def height(cfg, c):
+        return c[1] if c[0] == "abs" else c[1] * 2.0 * cfg.wheel_radius
+
+    def edge(cfg):
+        return _front_minus_rear(cfg) + cfg.wheel_radius + 0.05
+
+    def env(cfg, layout, c):
         q0 = initial_pose(cfg, layout, 0.0, 0.0, depth=0.0)
-        # put the front wheel centres 5 cm + r short of the step face at x = edge
-        span = _front_minus_rear(cfg)
-        edge = span + cfg.wheel_radius + 0.05
-        return Env(params=cfg.params(), ground=ground, terrain=terrain_lib.step(float(h), edge_x=edge, upper="+x"),
+        return Env(params=cfg.params(), ground=ground,
+                   terrain=terrain_lib.step(height(cfg, c), edge_x=edge(cfg), upper="+x"),
                    gravity=jnp.asarray(gravity_vector(cfg.gravity)), slip=jnp.asarray(0.0), q0=jnp.asarray(q0))
 
-    out, traces, rover0, m = _run(cfgs, env, heights, s)
-    nv, nh = len(cfgs), len(heights)
+    out, traces, rover0, m = _run(cfgs, env, conds, s, base)
+    nv, nh = len(cfgs), len(conds)
     centres = out["wheel_centres"].reshape(nv, nh, -1, 3)
-    edges = np.array([[_front_minus_rear(c) + c.wheel_radius + 0.05 for _ in heights] for c in cfgs])
-    hh = np.asarray(heights)[None, :]
+    edges = np.array([[edge(c)] * nh for c in cfgs])
+    hh = np.array([[height(cfg, c) for c in conds] for cfg in cfgs])
     radius = np.array([c.wheel_radius for c in cfgs])[:, None]
-    on_top = (centres[..., 0] > edges[..., None] + 0.0) & (centres[..., 2] > (hh + 0.5 * radius)[..., None])
-    ok = on_top.all(-1) & (out["flag"].reshape(nv, nh) == 0)
+    on_top = (centres[..., 0] > edges[..., None]) & (centres[..., 2] > (hh + 0.5 * radius)[..., None])
+    flags = out["flag"].reshape(nv, nh)
+    ok = on_top.all(-1) & (flags == 0)
     hmax = np.where(ok.any(-1), np.max(np.where(ok, hh, -np.inf), axis=-1), 0.0)
     diam = 2 * radius[:, 0]
     return _finish({"max_step_m": hmax, "max_step_over_diameter": hmax / diam,
-                    "flag": np.where((out["flag"].reshape(nv, nh) > 0).all(-1), out["flag"].reshape(nv, nh).max(-1),
-                                     0)}), traces, rover0, m
+                    "flag": np.where((flags > 0).all(-1), flags.max(-1), 0)}), traces, rover0, m
 
 
 def _front_minus_rear(cfg) -> float:

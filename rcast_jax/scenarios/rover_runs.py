@@ -14,6 +14,7 @@ flagged environment's metrics are reported as NaN with the reason.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import jax
@@ -61,6 +62,7 @@ def initial_pose(cfg, layout, terrain_height: float, rear_x: float, depth: float
     return families.family(cfg.family).flat_qpos(cfg, layout, ground_z=terrain_height, rear_x=rear_x, depth=depth)
 
 
+@functools.lru_cache(maxsize=32)
 def make_kernel(cfg0, settings: DriveSettings):
     """Compile-ready batched kernel for chassis structure ``cfg0``; returns (run(envs), rover, mj_model)."""
     s = settings
@@ -146,3 +148,24 @@ def flag_names(codes) -> list:
 def gravity_vector(g: float, slope_rad: float = 0.0) -> np.ndarray:
     """Gravity on flat ground equivalent to an incline of ``slope_rad`` rising towards +x."""
     return np.array([-g * math.sin(slope_rad), 0.0, -g * math.cos(slope_rad)])
+
+
+def run_sharded(run, envs: Env):
+    """Run a batched kernel with its batch axis split over all local devices (jax.sharding); the batch is
+    padded to a multiple of the device count and the padding is dropped from the results. One device: a
+    plain call."""
+    n_dev = jax.local_device_count()
+    if n_dev == 1:
+        return run(envs)
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    b = jax.tree_util.tree_leaves(envs)[0].shape[0]
+    pad = (-b) % n_dev
+    if pad:
+        envs = jax.tree_util.tree_map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), envs)
+    mesh = Mesh(np.array(jax.local_devices()), ("batch",))
+    sharding = NamedSharding(mesh, PartitionSpec("batch"))
+    envs = jax.tree_util.tree_map(lambda x: jax.device_put(x, sharding), envs)
+    out, traces = run(envs)
+    trim = lambda x: x[:b]  # noqa: E731
+    return jax.tree_util.tree_map(trim, out), (None if traces is None else jax.tree_util.tree_map(trim, traces))

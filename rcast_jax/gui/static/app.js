@@ -375,6 +375,13 @@ function dataTable(series) {
   return t;
 }
 
+/** Labels of the columns of a 2-D series: wheel names where the frames list as many wheels, else [j]. */
+function columnLabels(res, n) {
+  const fr = res.frames;
+  if (fr && fr.wheel_bodies && fr.wheel_bodies.length === n) return fr.wheel_bodies.map((b) => String(fr.body_names[b]).replace(/^wheel_/, ""));
+  return Array.from({ length: n }, (_, j) => `[${j}]`);
+}
+
 function renderResult(view, rec, opts) {
   opts = opts || {};
   view.innerHTML = "";
@@ -388,8 +395,9 @@ function renderResult(view, rec, opts) {
   const ax = axisName(res.series);
   for (const [k, v] of Object.entries(res.series)) {
     if (k === "t" || k === ax) continue;
+    const labels = Array.isArray(v[0]) ? columnLabels(res, v[0].length) : [];
     const lines = Array.isArray(v[0])
-      ? v[0].map((_, j) => ({ label: `[${j}]`, y: v.map((r) => r[j]) }))
+      ? v[0].map((_, j) => ({ label: labels[j], y: v.map((r) => r[j]) }))
       : [{ label: k, y: v }];
     plots.append(plot(k, ax, res.series.t, lines));
   }
@@ -418,7 +426,8 @@ function tickText(v) { return String(Number(v.toPrecision(4))); }
 
 /** An SVG line plot: lines = [{label, y, dash}] against x (null values break the line). */
 function plot(name, xLabel, x, lines) {
-  const W = 370, H = 235, L = 60, R = 10, T = 22, B = 36;
+  const legend = lines.length > 1 ? 30 + 6 * Math.max(...lines.map((l) => String(l.label).length)) : 0;
+  const H = 235, L = 60, R = 10 + legend, T = 22, B = 36, W = 360 + legend;  // the legend sits right of the axes
   const svg = sv("svg", { class: "plot", width: W, height: H, viewBox: `0 0 ${W} ${H}`, "data-series": name });
   const fin = (v) => typeof v === "number" && isFinite(v);
   const xs = x.filter(fin), ys = lines.flatMap((l) => l.y.filter(fin));
@@ -452,11 +461,10 @@ function plot(name, xLabel, x, lines) {
       if (fin(x[i]) && fin(l.y[i])) seg.push(`${px(x[i]).toFixed(2)},${py(l.y[i]).toFixed(2)}`); else flush();
     }
     flush();
-    if (lines.length > 1) {
-      if (li === 0) sv("rect", { x: W - R - 56, y: T + 2, width: 54, height: 11 * lines.length + 4, fill: "rgba(255,255,255,0.85)", stroke: "#e3e6ec" }, svg);
-      const ly = T + 12 + 11 * li;
-      sv("line", { x1: W - R - 52, x2: W - R - 38, y1: ly - 3, y2: ly - 3, stroke: color, "stroke-width": 2, "stroke-dasharray": l.dash || null }, svg);
-      sv("text", { x: W - R - 34, y: ly }, svg).textContent = l.label;
+    if (legend) {
+      const lx = W - legend + 4, ly = T + 8 + 12 * li;
+      sv("line", { x1: lx, x2: lx + 16, y1: ly - 3, y2: ly - 3, stroke: color, "stroke-width": 2, "stroke-dasharray": l.dash || null }, svg);
+      sv("text", { x: lx + 20, y: ly, class: "legend" }, svg).textContent = l.label;
     }
   });
   return svg;
