@@ -263,6 +263,7 @@ def body_table(cfg: ThreeBogieConfig, p: ThreeBogieParams | None = None) -> list
     a = math.radians(cfg.walking_angle_deg)
     r, hw = float(cfg.wheel_radius), 0.5 * float(cfg.wheel_width)
     leg_vec = xp.stack([p.leg_length * math.sin(a), 0.0 * p.leg_length, -p.leg_length * math.cos(a)])
+    vis = cfg.leg_offset()  # visual geometry from the config's floats (geoms never depend on traced params)
     bodies = [BodySpec(name="chassis", parent="world", pos=z3, mass=p.body_mass, com=p.body_com, inertia=body_inertia,
                        joint=JointSpec("root", kind="free", role="free"),
                        geoms=(GeomSpec("box", tuple(0.5 * np.asarray(cfg.body_size)), pos=tuple(cfg.body_com),
@@ -278,8 +279,8 @@ def body_table(cfg: ThreeBogieConfig, p: ThreeBogieParams | None = None) -> list
                             inertia=leg_inertia,
                             joint=JointSpec(f"walk_{wheel}", role="walk", damping=cfg.joint_damping,
                                             locked="walking" in locked),
-                            geoms=(GeomSpec("capsule", (0.012,), fromto=(0, 0, 0) + tuple(map(float, np.asarray(
-                                leg_vec)))),)))
+                            geoms=(GeomSpec("capsule", (0.012,), fromto=(0.0, 0.0, 0.0, float(vis[0]), 0.0,
+                                                                        float(vis[1]))),)))
         parent_leg = f"leg_{wheel}"
         if knee:
             out.append(BodySpec(name=f"knee_{wheel}", parent=parent_leg, pos=z3, mass=1e-3 * p.leg_mass, com=z3,
