@@ -14,8 +14,8 @@ d. every candidate effect of the registry is refitted with the current model and
 e. a candidate is accepted only if (1) its held-out improvement is significant (one-sided paired t test
    over the held-out levels, p < ``p_value``) and at least ``min_gain`` relative, (2) BIC drops by more than
    ``bic_drop``, (3) its parameters are physically plausible (inside their ranges, not on a limit) and
-   identifiable (a finite standard error and no correlation above 0.9999 with another free parameter;
-   the 95 % intervals are reported);
+   identifiable (a finite standard error and a variance inflation below 1e4, i.e. not a combination of the
+   other free parameters; the 95 % intervals are reported);
    the best accepted candidate is added and the loop repeats until nothing more is accepted;
 f. the gap before and after: the RMS standardised residual on held-out slip levels (1 = noise level).
 
@@ -516,13 +516,15 @@ def _judge(iteration, name, ev, current, problem: _Problem, n_obs, s: DiscoveryS
         if not np.isfinite(sd):
             identifiable = False
             reasons.append(f"{n} has no finite standard error")
-    sd_all = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
-    corr = cov / np.outer(sd_all, sd_all)
+    # separability: the variance inflation of the effect parameter (marginal variance x its own Fisher
+    # information; 1 when orthogonal to the others, 1e4 ~ a correlation of 0.99995 with some combination).
+    # Unlike pairwise correlations it is not fooled by another parameter that carries no information.
     for i in idx:
-        for j in free:
-            if j != i and abs(corr[i, j]) > 0.9999:
-                identifiable = False
-                reasons.append(f"{problem.space.names[i]} is not separable from {problem.space.names[j]}")
+        vif = cov[i, i] * ev["fisher"][i, i] / max(s2, 1e-300)
+        if not np.isfinite(vif) or vif > 1e4:
+            identifiable = False
+            reasons.append(f"{problem.space.names[i]} is not separable from the other parameters "
+                           f"(variance inflation {vif:.3g})")
     significant = (p < s.p_value) and gain >= s.min_gain
     if not significant:
         reasons.append(f"held-out gain {gain:.1%} (p = {p:.2g}) is not significant")

@@ -1,0 +1,1 @@
+"""Benchmarks (``rcast bench``): throughput, compile time, memory, roofline, CPU baselines."""
