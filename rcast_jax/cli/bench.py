@@ -16,6 +16,8 @@ def register(sub) -> None:
     p.add_argument("--suite", default="all", help="comma list of rover,variants,testbed,fit,grad,sweep,baselines "
                                                   "or 'all'")
     p.add_argument("--batch", default="1,64,1024,8192", help="batch sizes of the rover / testbed cases")
+    p.add_argument("--variants-batch", default=None, help="batch sizes of the variants case (default: --batch)")
+    p.add_argument("--testbed-batch", default=None, help="batch sizes of the testbed case (default: 16 x --batch)")
     p.add_argument("--steps", type=int, default=400, help="steps per timed rollout")
     p.add_argument("--fit-batch", type=int, default=256)
     p.add_argument("--sweep-variants", type=int, default=10000)
@@ -45,10 +47,12 @@ def run(args: argparse.Namespace) -> int:
         res["rover"] = suites.rover_case(batches, steps=args.steps, progress=lambda b: log("  batch", b, "done"))
     if "variants" in suites_on:
         log("variants: chassis variants and soils differing per environment")
-        res["rover_variants"] = suites.rover_case(batches, steps=args.steps, variants=True)
+        vb = [int(b) for b in args.variants_batch.split(",")] if args.variants_batch else batches
+        res["rover_variants"] = suites.rover_case(vb, steps=args.steps, variants=True)
     if "testbed" in suites_on:
         log("testbed: single-wheel testbed, batched")
-        res["testbed"] = suites.testbed_case([b * 16 for b in batches])
+        tb = [int(b) for b in args.testbed_batch.split(",")] if args.testbed_batch else [b * 16 for b in batches]
+        res["testbed"] = suites.testbed_case(tb)
     if "fit" in suites_on:
         log("fit: one fit and a batch of fits")
         res["fit"] = suites.fit_case(args.fit_batch)
