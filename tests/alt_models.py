@@ -2,9 +2,11 @@
 
 Written from textbook equations in numpy, not calling the package's force code:
 * quadrature: trapezoid rule with 61 nodes over [0, theta_f] (as in wmrde), not graded Gauss-Legendre;
-* grousers: "shear at the lug tips" (r_s = r + h_g, CMU set_rover_params / Wong 2008 statement; RoSE
-  force integrals W = b[r int sigma cos + r_s int tau sin], DP = b[r_s int tau cos - r int sigma sin],
-  T = r_s^2 b int tau), not passive earth pressure on each lug;
+* grousers: Coulomb's passive earth pressure with wall friction delta = 2 phi / 3 on each lug,
+  K_p = cos^2 phi / (cos delta (1 - sqrt(sin(phi + delta) sin phi / cos delta))^2), no failure-wedge
+  interference, mobilised at the lug tip (not Rankine's N_phi with wedge sharing); also available:
+  "shear at the lug tips" (r_s = r + h_g, CMU set_rover_params / Wong 2008 statement; RoSE force
+  integrals), a mechanism outside the registry;
 * bulldozing: Bekker's bulldozing resistance with Terzaghi/Vesic bearing-capacity factors,
   R_b = b (0.67 c h K_c + 0.5 rho g h^2 K_gamma), K_c = (N_c - tan phi) cos^2 phi,
   K_gamma = (2 N_gamma / tan phi + 1) cos^2 phi, N_q = exp(pi tan phi) tan^2(45 + phi/2),
@@ -46,18 +48,45 @@ def bekker_bulldozing(soil, b, h, g=9.81):
     return b * (0.67 * soil["cohesion"] * h * kc + 0.5 * soil["density"] * g * h * h * kg)
 
 
-def steady(soil, r, b, load, s, grouser_height=0.0, lug_tip_shear=False, bulldozing=False):
+def coulomb_lugs(soil, r, b, h, s, hg, count, g=9.81, n_nodes=61):
+    """(dW, dDP, dT) of Coulomb passive pressure on the engaged lugs (trapezoid rule)."""
+    if count == 0 or hg == 0:
+        return 0.0, 0.0, 0.0
+    phi = math.radians(soil["friction_angle_deg"])
+    delta = 2.0 * phi / 3.0
+    kp = math.cos(phi) ** 2 / (math.cos(delta) * (1 - math.sqrt(math.sin(phi + delta) * math.sin(phi)
+                                                                 / math.cos(delta))) ** 2)
+    gam = soil["density"] * g
+    t_tip = math.acos(min((r - h) / (r + hg), 1.0))
+    th = np.linspace(0.0, t_tip, n_nodes)
+    z_tip = np.maximum((r + hg) * np.cos(th) - (r - h), 0.0)
+    z_top = np.minimum(np.maximum(r * np.cos(th) - (r - h), 0.0), z_tip)
+    force = b * (0.5 * gam * kp * (z_tip ** 2 - z_top ** 2) + 2 * soil["cohesion"] * math.sqrt(kp) * (z_tip - z_top))
+    kap = (1 - s) if s >= 0 else 1 / max(1 + s, 1e-2)
+    j = (r + hg) * ((t_tip - th) - kap * (math.sin(t_tip) - np.sin(th)))
+    f = count / (2 * math.pi) * force * np.sign(j) * (1 - np.exp(-np.abs(j) / soil["shear_modulus"]))
+    trap = np.trapezoid
+    return trap(f * np.sin(th), th), trap(f * np.cos(th), th), (r + 0.5 * hg) * trap(f, th)
+
+
+def steady(soil, r, b, load, s, grouser_height=0.0, lug_tip_shear=False, bulldozing=False, coulomb_lug_count=0):
     """(DP, T, sinkage) at the load balance W(h) = load (bisection)."""
     rs = r + grouser_height if lug_tip_shear else r
+
+    def total(hh):
+        W, DP, T = _forces(soil, r, b, hh, s, rs)
+        dW, dDP, dT = coulomb_lugs(soil, r, b, hh, s, grouser_height, coulomb_lug_count)
+        return W + dW, DP + dDP, T + dT
+
     lo, hi = 1e-7, 0.999 * r
     for _ in range(80):
         mid = 0.5 * (lo + hi)
-        if _forces(soil, r, b, mid, s, rs)[0] < load:
+        if total(mid)[0] < load:
             lo = mid
         else:
             hi = mid
     h = 0.5 * (lo + hi)
-    W, DP, T = _forces(soil, r, b, h, s, rs)
+    W, DP, T = total(h)
     if bulldozing:
         DP -= bekker_bulldozing(soil, b, h)
     return DP, T, h
@@ -73,7 +102,10 @@ def dataset(soil_obj, wheels, loads, slips, trials, seed, noise, **kw):
     for wid, r, b, ng, hg in wheels:
         for W in loads:
             for s in slips:
-                dp, t, h = steady(soil, r, b, W, s, grouser_height=hg if ng else 0.0, **kw)
+                extra = dict(kw)
+                if extra.pop("coulomb_lugs", False):
+                    extra["coulomb_lug_count"] = ng
+                dp, t, h = steady(soil, r, b, W, s, grouser_height=hg if ng else 0.0, **extra)
                 for k in range(trials):
                     vals = dict(wheel_id=wid, radius_m=r, width_m=b, grouser_count=float(ng), grouser_height_m=hg,
                                 vertical_load_N=W, slip=s, trial=k,

@@ -44,11 +44,11 @@ def test_hidden_effects_are_named_exactly(seed):
 
 @pytest.mark.slow
 def test_other_model_forms_still_name_the_right_effect():
-    """Data from a lug-tip-shear grouser model and from Bekker's bulldozing formula, trapezoid quadrature."""
+    """Data from Coulomb's lug pressure and from Bekker's bulldozing formula, trapezoid quadrature."""
     soil = load_soil("lete_sand")
     wheels = [("smooth", 0.1, 0.06, 0, 0.0), ("g12", 0.1, 0.06, 12, 0.008)]
     noise = synthetic.DEFAULT_NOISE
-    ds_g = alt_models.dataset(soil, wheels, LOADS, SLIPS, 2, 7, noise, lug_tip_shear=True)
+    ds_g = alt_models.dataset(soil, wheels, LOADS, SLIPS, 2, 7, noise, coulomb_lugs=True)
     ds_b = alt_models.dataset(load_soil("hit_lss1"), wheels, LOADS, SLIPS, 2, 8, noise, bulldozing=True)
     ds_0 = alt_models.dataset(load_soil("dry_sand"), wheels, LOADS, SLIPS, 2, 9, noise)
     res = discover_many([ds_g, ds_b, ds_0], load_soil("dry_sand"))

@@ -192,7 +192,11 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     if any(e.forces is not None for e in enabled):
         hg = wheel.grouser_height
         theta_tip = jnp.arccos(jnp.clip((r - h) / (r + hg), -1.0, 1.0 - 1e-12))  # guard: d acos at 1
-        th_g, w_g = _panel(theta_r, theta_tip, x, w)
+        # two panels: the buried part of a lug face changes form where the rim itself leaves the soil
+        # (theta_f), a kink that a single Gauss panel would resolve only to ~1e-4
+        th_g1, w_g1 = _panel(theta_r, theta_f, x, w)
+        th_g2, w_g2 = _panel(theta_f, theta_tip, x, w)
+        th_g, w_g = jnp.concatenate([th_g1, th_g2]), jnp.concatenate([w_g1, w_g2])
         j_g = (r + hg) * ((theta_tip - th_g) - kappa * (jnp.sin(theta_tip) - jnp.sin(th_g)))
         ctx = _Ctx(radius=r, width=b, sinkage=h, phi=phi, cohesion=soil.cohesion,
                    unit_weight=soil.density * soil.gravity, shear_modulus=soil.shear_modulus,
