@@ -7,7 +7,7 @@ Written from textbook equations in numpy, not calling the package's force code:
   interference, mobilised at the lug tip (not Rankine's N_phi with wedge sharing); also available:
   "shear at the lug tips" (r_s = r + h_g, CMU set_rover_params / Wong 2008 statement; RoSE force
   integrals), a mechanism outside the registry;
-* bulldozing: Bekker's bulldozing resistance with Terzaghi/Vesic bearing-capacity factors,
+* bulldozing: Pavlov's trench form (default) or Bekker's resistance with Terzaghi/Vesic factors,
   R_b = b (0.67 c h K_c + 0.5 rho g h^2 K_gamma), K_c = (N_c - tan phi) cos^2 phi,
   K_gamma = (2 N_gamma / tan phi + 1) cos^2 phi, N_q = exp(pi tan phi) tan^2(45 + phi/2),
   N_c = (N_q - 1) cot phi, N_gamma = 2 (N_q + 1) tan phi (Wong 2008 bulldozing resistance form),
@@ -69,6 +69,14 @@ def coulomb_lugs(soil, r, b, h, s, hg, count, g=9.81, n_nodes=61):
     return trap(f * np.sin(th), th), trap(f * np.cos(th), th), (r + 0.5 * hg) * trap(f, th)
 
 
+def pavlov_bulldozing(soil, b, h, g=9.81):
+    """Pavlov's trench form (gz-terramechanics "Pavlov"): R_b = b [rho g/2 h^2 cot^2 X (1 + cot X tan phi / 2)
+    + 2 h c cot X], X = 45 deg - phi/2 (with the trench depth taken as the sinkage h)."""
+    phi = math.radians(soil["friction_angle_deg"])
+    cx = 1.0 / math.tan(math.pi / 4 - phi / 2)
+    return b * (0.5 * soil["density"] * g * h * h * cx * cx * (1 + 0.5 * cx * math.tan(phi)) + 2 * h * soil["cohesion"] * cx)
+
+
 def steady(soil, r, b, load, s, grouser_height=0.0, lug_tip_shear=False, bulldozing=False, coulomb_lug_count=0):
     """(DP, T, sinkage) at the load balance W(h) = load (bisection)."""
     rs = r + grouser_height if lug_tip_shear else r
@@ -87,8 +95,10 @@ def steady(soil, r, b, load, s, grouser_height=0.0, lug_tip_shear=False, bulldoz
             hi = mid
     h = 0.5 * (lo + hi)
     W, DP, T = total(h)
-    if bulldozing:
+    if bulldozing == "bekker":
         DP -= bekker_bulldozing(soil, b, h)
+    elif bulldozing:
+        DP -= pavlov_bulldozing(soil, b, h)
     return DP, T, h
 
 

@@ -44,18 +44,21 @@ def test_hidden_effects_are_named_exactly(seed):
 
 @pytest.mark.slow
 def test_other_model_forms_still_name_the_right_effect():
-    """Data from Coulomb's lug pressure and from Bekker's bulldozing formula, trapezoid quadrature."""
+    """Data from Coulomb's lug pressure, Pavlov's bulldozing form and shear at the lug tips, all with the
+    trapezoid rule; and the trapezoid rule alone."""
     soil = load_soil("lete_sand")
     wheels = [("smooth", 0.1, 0.06, 0, 0.0), ("g12", 0.1, 0.06, 12, 0.008)]
     noise = synthetic.DEFAULT_NOISE
     ds_g = alt_models.dataset(soil, wheels, LOADS, SLIPS, 2, 7, noise, coulomb_lugs=True)
     ds_b = alt_models.dataset(load_soil("hit_lss1"), wheels, LOADS, SLIPS, 2, 8, noise, bulldozing=True)
     ds_0 = alt_models.dataset(load_soil("dry_sand"), wheels, LOADS, SLIPS, 2, 9, noise)
-    res = discover_many([ds_g, ds_b, ds_0], load_soil("dry_sand"))
+    ds_t = alt_models.dataset(load_soil("lete_sand"), wheels, LOADS, SLIPS, 2, 10, noise, lug_tip_shear=True)
+    res = discover_many([ds_g, ds_b, ds_0, ds_t], load_soil("dry_sand"))
     assert res[0].selected_effects == ["grouser_thrust"], [(c["name"], c["reasons"]) for c in res[0].candidates]
     assert res[1].selected_effects == ["bulldozing"], [(c["name"], c["reasons"]) for c in res[1].candidates]
     # the trapezoid rule alone (another quadrature, no effect) is not mistaken for missing physics
     assert res[2].selected_effects == [], [(c["name"], c["reasons"]) for c in res[2].candidates]
+    assert res[3].selected_effects == ["lug_tip_shear"], [(c["name"], c["reasons"]) for c in res[3].candidates]
 
 
 def test_discover_cli_writes_the_report(tmp_path):

@@ -7,6 +7,7 @@ default, physical range, unit) and source. An effect acts through up to three ho
 * ``sinkage_exponent(n, s, p) -> n``          (pressure-sinkage exponent)
 * ``arc(theta_f, theta_m, theta_r, s, p) -> (theta_m, theta_r)``   (stress distribution angles)
 * ``forces(ctx, p) -> (dFx, dFz, dT, dFy)``   (extra force resultants on the wheel)
+* ``shear_radius(r, h_g, p) -> r_s``           (radius of the shear surface)
 
 ``p`` maps the effect's parameter names to values (taken from the soil). A new effect is one new
 entry here; the fitting and discovery layers iterate over the registry.
@@ -46,6 +47,7 @@ class Effect:
     sinkage_exponent: Callable | None = None
     arc: Callable | None = None
     forces: Callable | None = None
+    shear_radius: Callable | None = None
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -172,8 +174,25 @@ GROUSER_THRUST = Effect(
     forces=_grouser_forces,
 )
 
+# -------------------------------------------------------------------------------------- lug_tip_shear
+def _lug_tip_radius(r, hg, p):
+    return r + p["lug_shear_fraction"] * hg
+
+
+LUG_TIP_SHEAR = Effect(
+    name="lug_tip_shear",
+    summary="soil trapped between the lugs moves with the wheel: the shear surface lies at the lug tips",
+    equation="r_s = r + lambda h_g replaces r in the shear displacement and the shear terms: "
+             "W = b [r int sigma cos + r_s int tau sin], DP = b [r_s int tau cos - r int sigma sin], "
+             "T = r_s^2 b int tau (smooth wheels, h_g = 0: no change)",
+    source="Wong, Theory of Ground Vehicles, 4th ed. (2008) (shear at the grouser tips); r_s = r + h_g in "
+           "CMU 3d-terramechanics set_rover_params.m, r_s = r + 0.5 h_g in RoSE calculate_r_s",
+    params=(EffectParam("lug_shear_fraction", 1.0, 0.0, 1.5, "-", "lambda, 1 = shear exactly at the tips"),),
+    shear_radius=_lug_tip_radius,
+)
+
 _REGISTRY: dict[str, Effect] = {e.name: e for e in (SLIP_SINKAGE, GROUSER_THRUST, BULLDOZING, REAR_REGION,
-                                                    STRESS_PEAK_SHIFT)}
+                                                    STRESS_PEAK_SHIFT, LUG_TIP_SHEAR)}
 
 
 def registry() -> dict[str, Effect]:

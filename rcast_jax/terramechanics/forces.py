@@ -178,14 +178,18 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     sigma = k_eq * safe_pow(r, n) * safe_pow(jnp.cos(theta_e) - jnp.cos(theta_f), n)
 
     kappa = jnp.where(s >= 0.0, 1.0 - s, 1.0 / jnp.maximum(1.0 + s, _SKID_EPS))
-    j = r * ((theta_f - theta) - kappa * (jnp.sin(theta_f) - jnp.sin(theta)))
+    r_s = r  # shear-surface radius (the rim; effects may move it, e.g. to the lug tips)
+    for e in enabled:
+        if e.shear_radius is not None:
+            r_s = e.shear_radius(r_s, wheel.grouser_height, p)
+    j = r_s * ((theta_f - theta) - kappa * (jnp.sin(theta_f) - jnp.sin(theta)))
     phi = soil.friction_angle
     tau_max = soil.cohesion + sigma * jnp.tan(phi)
     tau = tau_max * mobilisation(j, soil.shear_modulus)
     cos_t, sin_t = jnp.cos(theta), jnp.sin(theta)
-    fz = r * b * jnp.sum(weight * (sigma * cos_t + tau * sin_t))
-    fx = r * b * jnp.sum(weight * (tau * cos_t - sigma * sin_t))
-    torque = r * r * b * jnp.sum(weight * tau)
+    fz = b * jnp.sum(weight * (r * sigma * cos_t + r_s * tau * sin_t))
+    fx = b * jnp.sum(weight * (r_s * tau * cos_t - r * sigma * sin_t))
+    torque = r_s * r_s * b * jnp.sum(weight * tau)
     j_y = r * kappa * (theta_f - theta) * jnp.abs(tan_beta)
     fy = -jnp.sign(tan_beta) * r * b * jnp.sum(weight * tau_max * (-jnp.expm1(-j_y / soil.shear_modulus)))
 
