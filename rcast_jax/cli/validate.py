@@ -32,6 +32,12 @@ def register(sub) -> None:
     ft.add_argument("--trials", type=int, default=3)
     ft.add_argument("--out", required=True)
     ft.set_defaults(func=run_five_treads)
+    fr = vs.add_parser("fit-recovery", help="synthetic recovery of soil parameters (known truth + noise, batched)")
+    fr.add_argument("--seeds", type=int, default=20)
+    fr.add_argument("--truth", default="lete_sand")
+    fr.add_argument("--init", default="dry_sand")
+    fr.add_argument("--out", required=True)
+    fr.set_defaults(func=run_fit_recovery)
 
 
 def run_step_descent(args: argparse.Namespace) -> int:
@@ -195,3 +201,49 @@ def _agreement_table(steady, dynamic):
     lines += ["", f"Largest relative difference over all {len(steady)} trials with 0.1 <= s <= 0.7: "
               f"drawbar pull {worst_dp:.2e}, sinkage {worst_h:.2e} (limit 2e-2). Rows above: trial 0 of each case.", ""]
     return lines
+
+
+def run_fit_recovery(args: argparse.Namespace) -> int:
+    enable_x64(True)
+    import jax
+    import jax.numpy as jnp
+
+    from rcast_jax.fitting import FitSettings, engine, synthetic
+    from rcast_jax.fitting.api import DEFAULT_FREE, _predict
+    from rcast_jax.fitting.data import prepare
+    from rcast_jax.fitting.models import SteadyModel
+    from rcast_jax.fitting.space import Space
+    from rcast_jax.io import provenance, write_json
+    from rcast_jax.terramechanics import load_soil, make_wheel
+
+    true, init = load_soil(args.truth), load_soil(args.init)
+    loads, slips = [20.0, 40.0, 80.0], [0.05, 0.1, 0.2, 0.3, 0.45, 0.6, 0.75]
+    datas = [prepare(synthetic.make_dataset(true, [("w", make_wheel(0.1, 0.06))], loads, slips, seed=s))[0]
+             for s in range(args.seeds)]
+    batch = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *datas)
+    space = Space(DEFAULT_FREE)
+    u0 = space.from_physical({n: float(init.get(n)) for n in DEFAULT_FREE})
+    settings = FitSettings(starts=4, adam_max_chunks=6)
+    t0 = time.time()
+    u, loss, cov, s2, done = engine.fit_many(SteadyModel(), space, init, batch, u0, settings)
+    wall = time.time() - t0
+    hits = {n: 0 for n in DEFAULT_FREE}
+    rmse = []
+    for b in range(args.seeds):
+        iv, _ = engine.intervals_from_cov(space, u[b], cov[b])
+        for n in DEFAULT_FREE:
+            hits[n] += iv[n][0] <= float(true.get(n)) <= iv[n][1]
+        y = np.asarray(_predict(SteadyModel(), space, init, datas[b], jnp.asarray(u[b])))
+        rmse.append(np.sqrt(np.mean((y - np.asarray(datas[b].meas)) ** 2, axis=0)))
+    ratio = (np.mean(rmse, axis=0) / np.asarray(synthetic.DEFAULT_NOISE)).tolist()
+    summary = {"seeds": args.seeds, "truth": args.truth, "init": args.init, "free": list(DEFAULT_FREE),
+               "inside_95_interval": hits, "rmse_over_noise": dict(zip(("drawbar_pull_N", "torque_Nm", "sinkage_m"),
+                                                                       ratio)),
+               "reduced_chi2": [float(x) for x in s2], "all_converged": bool(np.all(done)),
+               "rows_per_data_set": int(datas[0].radius.shape[0]), "batched_wall_time_s": wall}
+    out = out_dir(args.out)
+    write_json(out / "synthetic_recovery.json", summary, meta=provenance(settings=settings))
+    print(f"synthetic recovery, {args.seeds} seeds in one batch ({wall:.0f} s): inside 95 % intervals {hits}; "
+          f"RMSE / noise {np.round(ratio, 3).tolist()}")
+    ok = all(h >= 0.85 * args.seeds for h in hits.values()) and all(abs(r - 1) <= 0.2 for r in ratio)
+    return 0 if ok else 1
