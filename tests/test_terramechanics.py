@@ -22,6 +22,7 @@ from rcast_jax.terramechanics import bekker
 from rcast_jax.terramechanics.params import soil_from_dict
 
 integrate = pytest.importorskip("scipy.integrate")
+brentq = pytest.importorskip("scipy.optimize").brentq
 
 QUAD_REL = 2e-6  # production order (16 per panel) vs adaptive quadrature: measured < 5e-7 on these cases
 
@@ -45,7 +46,11 @@ def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0):
         j = r * ((tf - t) - kap * (math.sin(tf) - math.sin(t)))
         return (c + sigma(t) * math.tan(phi)) * math.copysign(1 - math.exp(-abs(j) / K), j)
 
-    opts = dict(epsabs=0.0, epsrel=1e-12, limit=200, points=[tm])
+    pts = [tm]
+    jf = lambda t: (tf - t) - kap * (math.sin(tf) - math.sin(t))  # noqa: E731
+    grid = np.linspace(tr, tf, 2001)[:-1]  # shear reversal (skid): where j changes sign inside the arc
+    pts += [brentq(jf, a, b_) for a, b_ in zip(grid[:-1], grid[1:]) if jf(a) * jf(b_) < 0]
+    opts = dict(epsabs=0.0, epsrel=1e-12, limit=400, points=pts)
     fz = r * b * integrate.quad(lambda t: sigma(t) * math.cos(t) + tau(t) * math.sin(t), tr, tf, **opts)[0]
     fx = r * b * integrate.quad(lambda t: tau(t) * math.cos(t) - sigma(t) * math.sin(t), tr, tf, **opts)[0]
     tq = r * r * b * integrate.quad(tau, tr, tf, **opts)[0]
@@ -79,6 +84,37 @@ def test_rear_region_and_peak_shift_match_independent_quadrature(name, r, b, h, 
     assert float(f.vertical_force) == pytest.approx(fz, rel=QUAD_REL)
     assert float(f.drawbar_pull) == pytest.approx(fx, abs=QUAD_REL * abs(fz))
     assert float(f.torque) == pytest.approx(tq, abs=QUAD_REL * abs(fz) * r)
+
+
+@pytest.mark.parametrize("K,s", [(6e-4, -0.4), (6e-4, -0.15), (1e-4, -0.4), (2e-3, -0.7)])
+def test_skid_with_small_shear_modulus_matches_independent_quadrature(K, s):
+    """In skid j changes sign inside the arc; with K ~ 1 mm (the smallest published values, 0.6 mm) tau turns
+    over within a thin layer there. The reference integrates with that point found separately (brentq)."""
+    soil = load_soil("dry_sand").set(shear_modulus=K)
+    r, b, h = 0.1, 0.06, 0.03
+    f = forces_at_slip(soil, make_wheel(r, b), h, s)
+    fz, fx, tq = ref_integrals(soil, r, b, h, s)
+    assert float(f.vertical_force) == pytest.approx(fz, rel=QUAD_REL)
+    assert float(f.drawbar_pull) == pytest.approx(fx, abs=QUAD_REL * abs(fz))
+    assert float(f.torque) == pytest.approx(tq, abs=QUAD_REL * abs(fz) * r)
+
+
+def test_float32_gradients_are_finite_in_and_out_of_contact():
+    """float32 (the GPU default): 1 - h/r rounds to 1 for tiny h, where d acos is infinite; the no-contact
+    branch must not leak 0 * inf into the gradient (radius, sinkage, speeds)."""
+    soil = load_soil("dry_sand")
+    spec = ModelSpec(effects=("grouser_thrust",), quad_order=8)
+
+    def total(x):
+        h, r, vx, om = x
+        w = make_wheel(0.125, 0.1, 12, 0.01).replace(radius=r)
+        f = wheel_soil_forces(soil, w, h, vx, om, 0.0, spec)
+        return f.drawbar_pull + f.vertical_force + f.torque
+
+    for h in (-1e-3, 0.0, 1e-9, 1e-7, 1e-4, 1e-2):
+        for vx, om in ((0.0, 0.0), (0.1, 0.5), (0.1, 0.0)):
+            g = jax.grad(total)(jnp.array([h, 0.125, vx, om], jnp.float32))
+            assert g.dtype == jnp.float32 and bool(jnp.all(jnp.isfinite(g))), (h, vx, om, g)
 
 
 def test_quadrature_converges():

@@ -42,29 +42,42 @@ def run(args: argparse.Namespace) -> int:
     res = {"hardware": suites.hardware()}
     log = lambda *m: print(*m, flush=True)  # noqa: E731
     t0 = time.time()
+    meta = provenance(settings={k: v for k, v in vars(args).items() if k != "func"})
+
+    def save():  # after every case: a run stopped by a time limit keeps what it measured
+        res["wall_time_s"] = time.time() - t0
+        write_json(out / "bench.json", res, meta=meta)
+
     if "rover" in suites_on:
         log("rover: rb_val on soft soil, batch sweep", batches)
         res["rover"] = suites.rover_case(batches, steps=args.steps, progress=lambda b: log("  batch", b, "done"))
+        save()
     if "variants" in suites_on:
         log("variants: chassis variants and soils differing per environment")
         vb = [int(b) for b in args.variants_batch.split(",")] if args.variants_batch else batches
         res["rover_variants"] = suites.rover_case(vb, steps=args.steps, variants=True)
+        save()
     if "testbed" in suites_on:
         log("testbed: single-wheel testbed, batched")
         tb = [int(b) for b in args.testbed_batch.split(",")] if args.testbed_batch else [b * 16 for b in batches]
         res["testbed"] = suites.testbed_case(tb)
+        save()
     if "fit" in suites_on:
         log("fit: one fit and a batch of fits")
         res["fit"] = suites.fit_case(args.fit_batch)
+        save()
     if "grad" in suites_on:
         log("grad: value_and_grad through 1000 steps")
         res["grad"] = suites.grad_case(batch=min(256, max(batches)), steps=1000)
+        save()
     if "sweep" in suites_on:
         log(f"sweep: {args.sweep_variants} variants x 4 soils flat-drive shard")
         res["sweep_shard"] = suites.sweep_case(args.sweep_variants)
+        save()
     if "baselines" in suites_on:
         log("baselines: C MuJoCo + numpy forces on every core")
         res["c_mujoco_numpy"] = suites.c_mujoco_baseline(args.baseline_steps)
+        save()
         log("baselines: MJX on the CPU (subprocess, JAX_PLATFORMS=cpu)")
         env = dict(os.environ, JAX_PLATFORMS="cpu")
         code = (f"import json; from rcast_jax.bench import suites; "
@@ -73,9 +86,9 @@ def run(args: argparse.Namespace) -> int:
         r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
         line = [x for x in r.stdout.splitlines() if x.startswith("RESULT ")]
         res["mjx_cpu"] = json.loads(line[-1][7:]) if line else {"error": r.stderr[-1000:]}
+        save()
     res["ratios"] = _ratios(res)
-    res["wall_time_s"] = time.time() - t0
-    write_json(out / "bench.json", res, meta=provenance(settings={k: v for k, v in vars(args).items() if k != "func"}))
+    save()
     _plot(res, out / "bench_throughput.png")
     _print_table(res)
     print(f"wrote {out / 'bench.json'}, {out / 'bench_throughput.png'}")

@@ -3,6 +3,12 @@
 * ``log``:      x = ref exp(u)                       (x > 0; moduli, shear modulus, density)
 * ``softplus``: x = ref softplus(u)                  (x >= 0, may be ~0; cohesion, k_c)
 * ``logit``:    x = lo + (hi - lo) sigmoid(u)        (bounded; n, friction angle, angle ratios, effects)
+* ``loglogit``: x = lo (hi/lo)^sigmoid(u)            (bounded, spanning decades; the shear modulus K)
+
+K is bounded to [0.1 mm, 0.5 m]: the smallest published value in the reference tables is 0.6 mm (Agarwal
+et al. 2019), the largest 0.2 m (RoSE, as coded). Without the lower limit a fit to data that the model
+cannot follow can drive K to ~1e-9 m, where the shear stress jumps where the shear displacement changes
+sign (skid) and no quadrature of the contact arc resolves it (the discovery's numerics check caught this).
 
 A parameter's 95 % interval is computed in u (where the Laplace approximation is better behaved) and
 mapped through T, so intervals respect positivity and bounds.
@@ -31,6 +37,8 @@ class Transform:
             return self.ref * jnp.exp(u)
         if self.kind == "softplus":
             return self.ref * jax.nn.softplus(u)
+        if self.kind == "loglogit":
+            return self.lo * jnp.exp(jnp.log(self.hi / self.lo) * jax.nn.sigmoid(u))
         return self.lo + (self.hi - self.lo) * jax.nn.sigmoid(u)
 
     def inverse(self, x: float) -> float:
@@ -40,7 +48,10 @@ class Transform:
         if self.kind == "softplus":
             y = max(x / self.ref, 1e-3)  # start away from the flat tail of softplus
             return float(y + np.log(-np.expm1(-y)))
-        f = (x - self.lo) / (self.hi - self.lo)
+        if self.kind == "loglogit":
+            f = np.log(max(x, self.lo) / self.lo) / np.log(self.hi / self.lo)
+        else:
+            f = (x - self.lo) / (self.hi - self.lo)
         f = min(max(f, 1e-4), 1 - 1e-4)
         return float(np.log(f / (1 - f)))
 
@@ -53,7 +64,8 @@ class Transform:
         return abs(u) > 9.2            # within 1e-4 of either end of (lo, hi)
 
     def describe(self) -> str:
-        return {"log": f"x = {self.ref:g} exp(u)", "softplus": f"x = {self.ref:g} softplus(u)"}.get(
+        return {"log": f"x = {self.ref:g} exp(u)", "softplus": f"x = {self.ref:g} softplus(u)",
+                "loglogit": f"x = {self.lo:g} ({self.hi:g}/{self.lo:g})^sigmoid(u)"}.get(
             self.kind, f"x in ({self.lo:g}, {self.hi:g}) by sigmoid")
 
 
@@ -63,7 +75,7 @@ BASE_TRANSFORMS = {
     "k_phi": Transform("log", ref=1e6),
     "cohesion": Transform("softplus", ref=1e3),
     "friction_angle_deg": Transform("logit", lo=5.0, hi=60.0),
-    "shear_modulus": Transform("log", ref=0.01),
+    "shear_modulus": Transform("loglogit", lo=1e-4, hi=0.5),
     "theta_m_c1": Transform("logit", lo=0.0, hi=1.0),
     "theta_m_c2": Transform("logit", lo=0.0, hi=1.0),
     "theta_r_c3": Transform("logit", lo=0.0, hi=1.0),

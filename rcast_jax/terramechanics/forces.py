@@ -18,9 +18,11 @@ Base model (angles from the downward vertical, positive towards travel; referenc
 
 With ``theta_m_c2 = theta_r_c3 = 0`` and no effects this is exactly the classical Wong-Reece model
 (theta_r = 0, theta_m = c1 theta_f), which ignores grousers. The integrals use Gauss-Legendre
-quadrature on the two panels [theta_r, theta_m] and [theta_m, theta_f] (the stress has a kink at
-theta_m), ``quad_order`` nodes each (static), each graded towards its arc end where the stress vanishes
-like a power n of the distance.
+quadrature on three panels split at theta_m (the stress has a kink there) and at theta_0, the angle where
+the shear displacement j changes sign in skid (there tau turns over within a width ~K of j: a sharp layer
+when K is ~1 mm, which a panel without a break there resolves only to ~1e-2 of the noise of a testbed);
+``quad_order`` nodes each (static), each graded towards both ends (smoothstep map), where the stress
+vanishes like a power n of the distance or the shear turns over.
 """
 from __future__ import annotations
 
@@ -109,17 +111,42 @@ def _panel(a, b, x, w):
     return 0.5 * (a + b) + half * jnp.asarray(x), half * jnp.asarray(w)
 
 
-def _graded_panel(end, other, x, w):
-    """Gauss-Legendre on the segment between ``end`` and ``other``, graded towards ``end``.
+def _smooth_panel(a, b, x, w):
+    """Gauss-Legendre on [a, b] graded towards both ends: theta = a + (b - a)(3 t^2 - 2 t^3), t in [0, 1].
 
-    theta = end + (other - end) t^2, t in [0, 1]: the Bekker stress vanishes like |theta - end|^n at the arc
-    ends (n may be < 1), and the substitution turns that into t^(2n) t dt, smooth enough for Gauss
-    quadrature to converge fast for every n of the soil tables (0.5 ... 1.5).
-    """
+    Near either end theta - end ~ 3 t^2, so a stress vanishing like |theta - end|^n becomes ~t^(2n) t dt,
+    smooth enough for fast convergence for every n of the soil tables (0.5 ... 1.5), and a shear layer at
+    an end is sampled densely."""
     t = 0.5 * (jnp.asarray(x) + 1.0)
     wt = 0.5 * jnp.asarray(w)
-    span = other - end
-    return end + span * t * t, jnp.abs(span) * 2.0 * t * wt
+    span = b - a
+    return a + span * t * t * (3.0 - 2.0 * t), jnp.abs(span) * 6.0 * t * (1.0 - t) * wt
+
+
+def shear_reversal_angle(theta_r, theta_f, kappa, iters: int = 48):
+    """theta_0 in (theta_r, theta_f) where j(theta) = (theta_f - theta) - kappa (sin theta_f - sin theta)
+    changes sign, or theta_r when it does not.
+
+    Only in skid (kappa > 1) and only if kappa cos(theta_f) < 1: then j > 0 just behind theta_f, j has its
+    maximum at theta* = acos(1/kappa) and falls monotonically towards max(theta_r, -theta*); a root lies
+    there iff j < 0 at that end. Found by bisection (static iteration count), without gradient: the
+    integrand is continuous across theta_0, so by Leibniz's rule the integrals do not depend on where the
+    panel break is to first order."""
+    import jax
+    kappa, theta_r, theta_f = (jax.lax.stop_gradient(v) for v in (kappa, theta_r, theta_f))
+    g = lambda t: (theta_f - t) - kappa * (jnp.sin(theta_f) - jnp.sin(t))  # noqa: E731
+    t_star = jnp.arccos(jnp.clip(1.0 / jnp.maximum(kappa, 1.0), -1.0, 1.0))
+    lo = jnp.maximum(theta_r, -t_star)
+    hi = jnp.minimum(t_star, theta_f)
+    has = (kappa > 1.0) & (kappa * jnp.cos(theta_f) < 1.0) & (g(lo) < 0.0) & (hi > lo)
+
+    def body(_, ab):
+        a, b = ab
+        m = 0.5 * (a + b)
+        neg = g(m) < 0.0
+        return jnp.where(neg, m, a), jnp.where(neg, b, m)
+    a, b = jax.lax.fori_loop(0, iters, body, (lo, hi))
+    return jnp.where(has, 0.5 * (a + b), theta_r)
 
 
 def mobilisation(j, k):
@@ -148,8 +175,11 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     enabled = [effects_lib.get(n) for n in spec.effects]
     p = _effect_param_view(soil)
     r = wheel.radius
-    contact = sinkage > _H_EPS
-    h = jnp.where(contact, jnp.minimum(sinkage, r), _H_EPS)
+    # no-contact threshold: _H_EPS, or a few float eps of the radius where that is larger (float32: 1 - h/r
+    # must differ from 1, or d acos/dh is infinite and 0 * inf poisons the gradient of the masked branch)
+    h_min = jnp.maximum(_H_EPS, 16.0 * jnp.finfo(jnp.result_type(r, sinkage)).eps * r)
+    contact = sinkage > h_min
+    h = jnp.where(contact, jnp.minimum(sinkage, r), h_min)
     s = jnp.clip(slip, -1.0, 1.0)
     b = effective_width(wheel, h)
     n = soil.n
@@ -165,19 +195,22 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     theta_r = jnp.clip(theta_r, -0.5 * jnp.pi, 0.0)
     theta_m = jnp.clip(theta_m, theta_r, theta_f)
 
+    kappa = jnp.where(s >= 0.0, 1.0 - s, 1.0 / jnp.maximum(1.0 + s, _SKID_EPS))
+    # panel breaks: theta_m (stress kink) and theta_0 (shear reversal in skid; theta_m when there is none)
+    theta_0 = shear_reversal_angle(theta_r, theta_f, kappa)
+    theta_0 = jnp.where(theta_0 > theta_r, theta_0, theta_m)
+    brk_a, brk_b = jnp.minimum(theta_m, theta_0), jnp.maximum(theta_m, theta_0)
     x, w = gauss_legendre(spec.quad_order)
-    th_front, w_front = _graded_panel(theta_f, theta_m, x, w)
-    th_rear, w_rear = _graded_panel(theta_r, theta_m, x, w)
-    theta = jnp.concatenate([th_rear, th_front])
-    weight = jnp.concatenate([w_rear, w_front])
+    panels = [_smooth_panel(theta_r, brk_a, x, w), _smooth_panel(brk_a, brk_b, x, w),
+              _smooth_panel(brk_b, theta_f, x, w)]
+    theta = jnp.concatenate([pt for pt, _ in panels])
+    weight = jnp.concatenate([pw for _, pw in panels])
     # equivalent angle behind theta_m (Wong-Reece); in front theta_e = theta
     span = jnp.maximum(theta_m - theta_r, 1e-12)  # guard: theta_r = theta_m makes the rear panel empty
-    theta_e_rear = theta_f - (th_rear - theta_r) * (theta_f - theta_m) / span
-    theta_e = jnp.concatenate([theta_e_rear, th_front])
+    theta_e = jnp.where(theta < theta_m, theta_f - (theta - theta_r) * (theta_f - theta_m) / span, theta)
     k_eq = soil.k_c / b + soil.k_phi
     sigma = k_eq * safe_pow(r, n) * safe_pow(jnp.cos(theta_e) - jnp.cos(theta_f), n)
 
-    kappa = jnp.where(s >= 0.0, 1.0 - s, 1.0 / jnp.maximum(1.0 + s, _SKID_EPS))
     r_s = r  # shear-surface radius (the rim; effects may move it, e.g. to the lug tips)
     for e in enabled:
         if e.shear_radius is not None:
@@ -195,7 +228,9 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
 
     if any(e.forces is not None for e in enabled):
         hg = wheel.grouser_height
-        theta_tip = jnp.arccos(jnp.clip((r - h) / (r + hg), -1.0, 1.0 - 1e-12))  # guard: d acos at 1
+        c_tip = (r - h) / (r + hg)
+        # guard: d acos/dx is infinite at 1; the margin is one float eps (1e-12 rounds to 1 in float32)
+        theta_tip = jnp.arccos(jnp.clip(c_tip, -1.0, 1.0 - jnp.finfo(c_tip.dtype).eps))
         # two panels: the buried part of a lug face changes form where the rim itself leaves the soil
         # (theta_f), a kink that a single Gauss panel would resolve only to ~1e-4
         th_g1, w_g1 = _panel(theta_r, theta_f, x, w)
