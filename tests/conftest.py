@@ -39,3 +39,14 @@ def _rank_promotion(request):
     mode = getattr(request.module, "RANK_PROMOTION", "raise")
     with jax.numpy_rank_promotion(mode):
         yield
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``extended`` (extra seeds of the slowest studies) run only when asked for with
+    ``-m extended``; otherwise they are reported as skipped, never silently dropped."""
+    if "extended" in (config.option.markexpr or ""):
+        return
+    skip = pytest.mark.skip(reason="extended study: run with pytest -m extended")
+    for item in items:
+        if "extended" in item.keywords:
+            item.add_marker(skip)

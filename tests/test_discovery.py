@@ -29,36 +29,48 @@ def _hidden(seed):
     return out
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1])
-def test_hidden_effects_are_named_exactly(seed):
-    """Each effect alone -> exactly that effect; base only -> none; two effects -> both (random soils, seeds)."""
-    res = discover_many(_hidden(seed), load_soil("dry_sand"))
+def _other_forms():
+    """Data from Coulomb's lug pressure, Pavlov's bulldozing form and shear at the lug tips, all with the
+    trapezoid rule; and the trapezoid rule alone (another quadrature, no effect)."""
+    wheels = [("smooth", 0.1, 0.06, 0, 0.0), ("g12", 0.1, 0.06, 12, 0.008)]
+    noise = synthetic.DEFAULT_NOISE
+    return [(("grouser_thrust",), alt_models.dataset(load_soil("lete_sand"), wheels, LOADS, SLIPS, 2, 7, noise,
+                                                     coulomb_lugs=True)),
+            (("bulldozing",), alt_models.dataset(load_soil("hit_lss1"), wheels, LOADS, SLIPS, 2, 8, noise,
+                                                 bulldozing=True)),
+            ((), alt_models.dataset(load_soil("dry_sand"), wheels, LOADS, SLIPS, 2, 9, noise)),
+            (("lug_tip_shear",), alt_models.dataset(load_soil("lete_sand"), wheels, LOADS, SLIPS, 2, 10, noise,
+                                                    lug_tip_shear=True))]
+
+
+def _check_hidden(res):
     for case, r in zip(CASES, res):
         assert set(r.selected_effects) == set(case), (case, r.selected_effects,
                                                       [(c["name"], c["reasons"]) for c in r.candidates])
         if case:
             assert r.gap_after < r.gap_before
-        assert r.numerics["ok"]
+        assert r.numerics["ok"], (case, r.numerics)
 
 
 @pytest.mark.slow
-def test_other_model_forms_still_name_the_right_effect():
-    """Data from Coulomb's lug pressure, Pavlov's bulldozing form and shear at the lug tips, all with the
-    trapezoid rule; and the trapezoid rule alone."""
-    soil = load_soil("lete_sand")
-    wheels = [("smooth", 0.1, 0.06, 0, 0.0), ("g12", 0.1, 0.06, 12, 0.008)]
-    noise = synthetic.DEFAULT_NOISE
-    ds_g = alt_models.dataset(soil, wheels, LOADS, SLIPS, 2, 7, noise, coulomb_lugs=True)
-    ds_b = alt_models.dataset(load_soil("hit_lss1"), wheels, LOADS, SLIPS, 2, 8, noise, bulldozing=True)
-    ds_0 = alt_models.dataset(load_soil("dry_sand"), wheels, LOADS, SLIPS, 2, 9, noise)
-    ds_t = alt_models.dataset(load_soil("lete_sand"), wheels, LOADS, SLIPS, 2, 10, noise, lug_tip_shear=True)
-    res = discover_many([ds_g, ds_b, ds_0, ds_t], load_soil("dry_sand"))
-    assert res[0].selected_effects == ["grouser_thrust"], [(c["name"], c["reasons"]) for c in res[0].candidates]
-    assert res[1].selected_effects == ["bulldozing"], [(c["name"], c["reasons"]) for c in res[1].candidates]
-    # the trapezoid rule alone (another quadrature, no effect) is not mistaken for missing physics
-    assert res[2].selected_effects == [], [(c["name"], c["reasons"]) for c in res[2].candidates]
-    assert res[3].selected_effects == ["lug_tip_shear"], [(c["name"], c["reasons"]) for c in res[3].candidates]
+def test_hidden_effects_and_other_model_forms_are_named_exactly():
+    """Seed 0: each effect alone -> exactly that effect; base only -> none; two effects -> both (random
+    soils). Other authors' forms of the same physics still name our effect, and the trapezoid rule alone is
+    not mistaken for missing physics. All 12 data sets go through one batched discovery (one compiled
+    program; one test, so that pytest-xdist cannot split the shared work over two workers)."""
+    other = _other_forms()
+    res = discover_many(_hidden(0) + [d for _, d in other], load_soil("dry_sand"))
+    _check_hidden(res[:len(CASES)])
+    for (case, _), r in zip(other, res[len(CASES):]):
+        assert r.selected_effects == list(case), (case, [(c["name"], c["reasons"]) for c in r.candidates])
+
+
+@pytest.mark.extended
+@pytest.mark.parametrize("seed", [1, 2])
+def test_hidden_effects_are_named_exactly_other_seeds(seed):
+    """More seeds (other soils per case, other noise): ~8 minutes each on 2 cores, so not in CI;
+    run with ``pytest -m extended tests/test_discovery.py``."""
+    _check_hidden(discover_many(_hidden(seed), load_soil("dry_sand")))
 
 
 def test_discover_cli_writes_the_report(tmp_path):
