@@ -53,23 +53,26 @@ def _check_hidden(res):
 
 
 @pytest.mark.slow
-def test_hidden_effects_and_other_model_forms_are_named_exactly():
+def test_hidden_effects_are_named_exactly():
     """Seed 0: each effect alone -> exactly that effect; base only -> none; two effects -> both (random
-    soils). Other authors' forms of the same physics still name our effect, and the trapezoid rule alone is
-    not mistaken for missing physics. All 12 data sets go through one batched discovery (one compiled
-    program; one test, so that pytest-xdist cannot split the shared work over two workers)."""
+    soils). All 8 data sets go through one batched discovery (one compiled program)."""
+    _check_hidden(discover_many(_hidden(0), load_soil("dry_sand")))
+
+
+@pytest.mark.extended
+def test_other_model_forms_still_name_the_right_effect():
+    """Other authors' forms of the same physics still name our effect, and the trapezoid rule alone is not
+    mistaken for missing physics (4 data sets, one batch; ~6 minutes on 2 cores, so not in CI)."""
     other = _other_forms()
-    res = discover_many(_hidden(0) + [d for _, d in other], load_soil("dry_sand"))
-    _check_hidden(res[:len(CASES)])
-    for (case, _), r in zip(other, res[len(CASES):]):
+    res = discover_many([d for _, d in other], load_soil("dry_sand"))
+    for (case, _), r in zip(other, res):
         assert r.selected_effects == list(case), (case, [(c["name"], c["reasons"]) for c in r.candidates])
 
 
 @pytest.mark.extended
 @pytest.mark.parametrize("seed", [1, 2])
 def test_hidden_effects_are_named_exactly_other_seeds(seed):
-    """More seeds (other soils per case, other noise): ~8 minutes each on 2 cores, so not in CI;
-    run with ``pytest -m extended tests/test_discovery.py``."""
+    """More seeds (other soils per case, other noise): ~8 minutes each on 2 cores, so not in CI."""
     _check_hidden(discover_many(_hidden(seed), load_soil("dry_sand")))
 
 

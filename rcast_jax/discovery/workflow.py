@@ -3,7 +3,7 @@
 Steps (``rcast discover``):
 
 a. numerics first: at the base fit, predictions with the production quadrature order are compared with
-   a 4x finer one, and the steady-state load balance residual is checked; both are reported relative to
+   64 nodes per panel (over 5x finer), and the steady-state load balance residual is checked; both are reported relative to
    the measurement noise, so numerical error is never mistaken for missing physics;
 b. fit the base model (multi-start Adam + Levenberg-Marquardt, :mod:`rcast_jax.fitting`);
 c. residual diagnostics: standardised residuals against slip, load, grouser count and sinkage (slope
