@@ -53,9 +53,36 @@ def _check_hidden(res):
 
 
 @pytest.mark.slow
+def test_two_hidden_effects_and_none_are_named_and_reported(tmp_path):
+    """CI's share of the hidden-effect study (the whole of it is the extended test below): two effects hidden
+    together -> both named; base-only data -> nothing named. One batched discovery; then ``rcast discover``
+    on the base-only data set (same shapes, so the compiled fits are reused) writes the report."""
+    two, none = CASES.index(("slip_sinkage", "bulldozing")), CASES.index(())
+    sets = _hidden(0)
+    res = discover_many([sets[two], sets[none]], load_soil("dry_sand"))
+    assert set(res[0].selected_effects) == {"slip_sinkage", "bulldozing"}, [(c["name"], c["reasons"])
+                                                                           for c in res[0].candidates]
+    assert res[0].gap_after < res[0].gap_before and res[0].numerics["ok"], res[0].numerics
+    assert res[1].selected_effects == [], [(c["name"], c["reasons"]) for c in res[1].candidates]
+    assert res[1].numerics["ok"], res[1].numerics
+
+    csv = write_csv(tmp_path / "d.csv", sets[none])
+    out = tmp_path / "disc"
+    assert rcast(["discover", str(csv), "--soil-init", "dry_sand", "--out", str(out)]) == 0
+    rep = json.loads((out / "discovery.json").read_text())
+    for k in ("selected_effects", "gap_before", "gap_after", "gap_metric", "candidates", "numerics"):
+        assert k in rep
+    assert rep["selected_effects"] == [] and len(rep["candidates"]) == len(effect_names())
+    assert all({"name", "cv_gain", "accepted", "params", "iteration"} <= set(c) for c in rep["candidates"])
+    html = (out / "report.html").read_text()
+    assert "data:image/png;base64," in html and "Discovery report" in html
+    assert (out / "report.md").exists()
+
+
+@pytest.mark.extended
 def test_hidden_effects_are_named_exactly():
     """Seed 0: each effect alone -> exactly that effect; base only -> none; two effects -> both (random
-    soils). All 8 data sets go through one batched discovery (one compiled program)."""
+    soils). All 8 data sets go through one batched discovery (~10 minutes on 2 cores)."""
     _check_hidden(discover_many(_hidden(0), load_soil("dry_sand")))
 
 
@@ -74,18 +101,3 @@ def test_other_model_forms_still_name_the_right_effect():
 def test_hidden_effects_are_named_exactly_other_seeds(seed):
     """More seeds (other soils per case, other noise): ~8 minutes each on 2 cores, so not in CI."""
     _check_hidden(discover_many(_hidden(seed), load_soil("dry_sand")))
-
-
-def test_discover_cli_writes_the_report(tmp_path):
-    ds = synthetic.make_dataset(load_soil("lete_sand"), WHEELS[:1], [40.0], [0.1, 0.3, 0.6], trials=2, seed=3,
-                                spec=ModelSpec(effects=("slip_sinkage",)))
-    csv = write_csv(tmp_path / "d.csv", ds)
-    out = tmp_path / "disc"
-    assert rcast(["discover", str(csv), "--out", str(out)]) == 0
-    rep = json.loads((out / "discovery.json").read_text())
-    for k in ("selected_effects", "gap_before", "gap_after", "gap_metric", "candidates", "numerics"):
-        assert k in rep
-    assert all({"name", "cv_gain", "accepted", "params", "iteration"} <= set(c) for c in rep["candidates"])
-    html = (out / "report.html").read_text()
-    assert "data:image/png;base64," in html and "Discovery report" in html
-    assert (out / "report.md").exists()

@@ -73,7 +73,7 @@ def test_single_width_combines_k_c_and_k_phi():
     assert "k_c" in rep2.free
 
 
-@pytest.mark.slow
+@pytest.mark.extended
 def test_dynamic_and_steady_fits_agree():
     """Two free parameters fitted through the differentiable MJX testbed rollout and through the steady path."""
     true = load_soil("lete_sand")

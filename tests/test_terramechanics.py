@@ -24,7 +24,7 @@ from rcast_jax.terramechanics.params import soil_from_dict
 integrate = pytest.importorskip("scipy.integrate")
 brentq = pytest.importorskip("scipy.optimize").brentq
 
-QUAD_REL = 2e-6  # the production order vs adaptive quadrature (the requirement; measured 4.8e-7 at order 12)
+QUAD_REL = 2e-6  # the production order vs adaptive quadrature (the requirement; measured 8.8e-9 at order 16)
 
 
 def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0):

@@ -36,8 +36,8 @@ from rcast_jax.core.smath import safe_pow
 from rcast_jax.terramechanics import effects as effects_lib
 from rcast_jax.terramechanics.params import Soil, Wheel
 
-DEFAULT_QUAD_ORDER = 12  # nodes per panel (3 panels); worst error 4.8e-7 of Fz over the test cases, small-K skid
-#                          included, against adaptive quadrature (order 8: 1.3e-5, 16: 8.8e-9)
+DEFAULT_QUAD_ORDER = 16  # nodes per panel (3 panels); worst error 8.8e-9 of Fz over the test cases against adaptive
+#                          quadrature (order 12: 3.2e-6 in skid with K = 0.1 mm, order 8: 1.3e-5)
 _V_EPS = 1e-6       # [m/s] below this both speeds are "zero": slip 0, no 0/0
 _H_EPS = 1e-9       # [m] sinkage below this: no contact (and no infinite d acos/dh at h = 0)
 _SKID_EPS = 1e-2    # 1 + s is clamped here: a locked wheel (s = -1) fully mobilises the shear (kappa <= 100)
