@@ -32,7 +32,7 @@ def test_transforms_round_trip(name):
     assert float(t.forward(t.inverse(x))) == pytest.approx(x, rel=1e-10)
 
 
-@pytest.mark.slow
+@pytest.mark.extended  # ~150 s; the same study is `rcast validate fit-recovery` (results/fit/synthetic_recovery)
 def test_synthetic_recovery_twenty_seeds_batched():
     """Issue: the true values lie inside the 95 % intervals in >= 17 of 20 seeds for every identifiable
     parameter, and the residual RMSE is within 20 % of the noise level. All 20 fits run as one batch."""
@@ -59,6 +59,7 @@ def test_synthetic_recovery_twenty_seeds_batched():
     assert np.all(np.abs(ratio - 1.0) <= 0.2), ratio
 
 
+@pytest.mark.extended
 def test_single_width_combines_k_c_and_k_phi():
     true = load_soil("lete_sand")
     ds = synthetic.make_dataset(true, [("w", make_wheel(0.1, 0.06))], [30.0, 60.0], [0.1, 0.3, 0.6], seed=0)
