@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -133,7 +134,6 @@ def shear_reversal_angle(theta_r, theta_f, kappa, iters: int = 48):
     there iff j < 0 at that end. Found by bisection (static iteration count), without gradient: the
     integrand is continuous across theta_0, so by Leibniz's rule the integrals do not depend on where the
     panel break is to first order."""
-    import jax
     kappa, theta_r, theta_f = (jax.lax.stop_gradient(v) for v in (kappa, theta_r, theta_f))
     g = lambda t: (theta_f - t) - kappa * (jnp.sin(theta_f) - jnp.sin(t))  # noqa: E731
     t_star = jnp.arccos(jnp.clip(1.0 / jnp.maximum(kappa, 1.0), -1.0, 1.0))
