@@ -51,3 +51,14 @@ def cross(a, b):
 def xp_of(*xs):
     """numpy for plain numpy/float inputs (exact float64 MJCF writing), jax.numpy if any is a jax array."""
     return jnp if any(isinstance(x, jax.Array) for x in xs) else np
+
+
+def bisect(f, lo, hi, steps: int):
+    """Bracket of a sign change of ``f`` (negative at ``lo``, non-negative at ``hi``) after ``steps`` halvings
+    (static count, jit- and vmap-friendly). Returns (lo, hi)."""
+    def body(_, bracket):
+        a, b = bracket
+        mid = 0.5 * (a + b)
+        below = f(mid) < 0.0
+        return jnp.where(below, mid, a), jnp.where(below, b, mid)
+    return jax.lax.fori_loop(0, steps, body, (lo, hi))

@@ -33,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from rcast_jax.core.pytree import pytree_dataclass, static_field
-from rcast_jax.core.smath import safe_pow
+from rcast_jax.core.smath import bisect, safe_pow
 from rcast_jax.terramechanics import effects as effects_lib
 from rcast_jax.terramechanics.params import Soil, Wheel
 
@@ -141,12 +141,7 @@ def shear_reversal_angle(theta_r, theta_f, kappa, iters: int = 48):
     hi = jnp.minimum(t_star, theta_f)
     has = (kappa > 1.0) & (kappa * jnp.cos(theta_f) < 1.0) & (g(lo) < 0.0) & (hi > lo)
 
-    def body(_, ab):
-        a, b = ab
-        m = 0.5 * (a + b)
-        neg = g(m) < 0.0
-        return jnp.where(neg, m, a), jnp.where(neg, b, m)
-    a, b = jax.lax.fori_loop(0, iters, body, (lo, hi))
+    a, b = bisect(g, lo, hi, iters)
     return jnp.where(has, 0.5 * (a + b), theta_r)
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from rcast_jax.core.smath import bisect
 from rcast_jax.terramechanics.forces import ModelSpec, SoilForces, forces_at_slip
 from rcast_jax.terramechanics.params import Soil, Wheel
 
@@ -30,13 +31,7 @@ def solve_sinkage(soil: Soil, wheel: Wheel, load, slip, tan_beta=0.0, spec: Mode
         lo = jnp.zeros_like(r)
         hi = h_max_ratio * r
 
-        def body(_, bracket):
-            lo, hi = bracket
-            mid = 0.5 * (lo + hi)
-            up = f(mid) < 0.0
-            return jnp.where(up, mid, lo), jnp.where(up, hi, mid)
-
-        lo, hi = jax.lax.fori_loop(0, BISECTION_STEPS, body, (lo, hi))
+        lo, hi = bisect(f, lo, hi, BISECTION_STEPS)
 
         def newton(_, h):
             val, slope = jax.jvp(f, (h,), (jnp.ones_like(h),))
