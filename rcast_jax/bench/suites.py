@@ -179,6 +179,50 @@ def fit_case(n_batch=256, repeats=2):
     return out
 
 
+DISCOVER_CASES = (("slip_sinkage", ("slip_sinkage",)), ("slip_sinkage+bulldozing", ("slip_sinkage", "bulldozing")),
+                  ("none", ()))
+
+
+def discover_case(cases=DISCOVER_CASES, trials=5, seed=11, timeout_s=1800):
+    """End-to-end ``rcast discover`` on 200-row synthetic data sets (2 wheels x 2 loads x 10 slips x 5 trials,
+    lete_sand plus the hidden effects, noise per trial), each in a fresh process: the wall time includes
+    start-up, compilation and the report, i.e. what a user waits for."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from rcast_jax.fitting import synthetic
+    from rcast_jax.terramechanics import ModelSpec, load_soil, make_wheel
+    from rcast_jax.wheeldata import write_csv
+
+    wheels = [("smooth", make_wheel(0.1, 0.06)), ("g12", make_wheel(0.1, 0.06, 12, 0.008))]
+    slips = [-0.4, -0.2, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, hidden in cases:
+            ds = synthetic.make_dataset(load_soil("lete_sand"), wheels, [30.0, 70.0], slips, trials=trials, seed=seed,
+                                        spec=ModelSpec(effects=hidden))
+            csv = Path(tmp) / f"{name}.csv"
+            write_csv(csv, ds)
+            env = dict(os.environ, RCAST_PROGRESS="0")
+            t0 = time.perf_counter()
+            r = subprocess.run([sys.executable, "-m", "rcast_jax.cli.main", "discover", str(csv), "--out",
+                                str(Path(tmp) / name)], capture_output=True, text=True, env=env, timeout=timeout_s)
+            wall = time.perf_counter() - t0
+            row = {"case": name, "hidden": list(hidden), "rows": len(ds), "wall_s": wall, "rc": r.returncode}
+            if r.returncode == 0:
+                d = json.loads((Path(tmp) / name / "discovery.json").read_text())
+                d = d.get("data", d)
+                row.update(selected=d["selected_effects"], gap_before=d["gap_before"], gap_after=d["gap_after"],
+                           exact=sorted(d["selected_effects"]) == sorted(hidden))
+            else:
+                row["error"] = r.stderr[-1000:]
+            out.append(row)
+    return out
+
+
 # ------------------------------------------------------------------------------------------- gradient
 def grad_case(batch=64, steps=1000, dt=5e-4):
     """value_and_grad of a rollout quantity through ``steps`` steps (checkpointed) vs the forward pass."""

@@ -13,7 +13,7 @@ from rcast_jax.cli.common import out_dir
 
 def register(sub) -> None:
     p = sub.add_parser("bench", help="benchmarks (writes DIR/bench.json and a throughput plot)")
-    p.add_argument("--suite", default="all", help="comma list of rover,variants,testbed,fit,grad,sweep,baselines "
+    p.add_argument("--suite", default="all", help="comma list of rover,variants,testbed,fit,grad,sweep,baselines,discover "
                                                   "or 'all'")
     p.add_argument("--batch", default="1,64,1024,8192", help="batch sizes of the rover / testbed cases")
     p.add_argument("--variants-batch", default=None, help="batch sizes of the variants case (default: --batch)")
@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     from rcast_jax.bench import suites
     from rcast_jax.io import provenance, write_json
 
-    suites_on = {"rover", "variants", "testbed", "fit", "grad", "sweep", "baselines"} if args.suite == "all" else \
+    suites_on = {"rover", "variants", "testbed", "fit", "grad", "sweep", "baselines", "discover"} if args.suite == "all" else \
         set(args.suite.split(","))
     batches = [int(b) for b in args.batch.split(",")]
     out = out_dir(args.out)
@@ -65,6 +65,10 @@ def run(args: argparse.Namespace) -> int:
     if "fit" in suites_on:
         log("fit: one fit and a batch of fits")
         res["fit"] = suites.fit_case(args.fit_batch)
+        save()
+    if "discover" in suites_on:
+        log("discover: rcast discover end to end on 200-row data sets (fresh process each)")
+        res["discover"] = suites.discover_case()
         save()
     if "grad" in suites_on:
         log("grad: value_and_grad through 1000 steps")
@@ -157,6 +161,9 @@ def _print_table(res):
             print(f"  batch {r['batch']:>7}: {rate:12.4g} steps/s, compile {r['compile_s']:.1f} s, run {r['run_s']:.3f} s"
                   f" (+-{r['spread_s']:.3f}), flops/step {r.get('flops_per_env_step', float('nan')):.3g}, "
                   f"peak mem {r.get('peak_device_bytes')}")
+    for r in res.get("discover") or []:
+        print(f"discover {r['case']:>24}: {r['rows']} rows, {r['wall_s']:.0f} s, selected {r.get('selected')}"
+              f" (exact: {r.get('exact')})")
     for key in ("fit", "grad", "sweep_shard", "c_mujoco_numpy", "ratios"):
         if key in res:
             print(f"{key}: {res[key]}")

@@ -1,6 +1,7 @@
 """discovery.json, report.html (self-contained) and report.md with residual plots and the candidate ranking."""
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import jax
@@ -15,6 +16,12 @@ from rcast_jax.terramechanics import ModelSpec, Wheel, steady_state
 from rcast_jax.wheeldata import WheelDataset
 
 LABELS = {"drawbar_pull_N": "drawbar pull", "torque_Nm": "torque", "sinkage_m": "sinkage"}
+
+
+@functools.partial(jax.jit, static_argnames=("spec",))
+def _curve(soil, wheel, load, slips, spec):
+    """Steady-state forces along a slip sweep (one compiled program for every wheel, load and soil)."""
+    return jax.vmap(lambda s: steady_state(soil, wheel, load, s, 0.0, spec))(slips)
 
 
 def _residual_figure(ds: WheelDataset, res: DiscoveryResult, path: Path, meta):
@@ -78,7 +85,7 @@ def _curves_figure(ds: WheelDataset, res: DiscoveryResult, path: Path, meta):
                       grouser_height=jnp.asarray(np.nan_to_num(ds.grouser_height_m[i0])))
         slips = jnp.linspace(float(ds.slip[rows].min()), min(float(ds.slip[rows].max()), 0.999), 40)
         for soil, ls in ((res.soil_before, ":"), (res.soil_after, "-")):
-            f = jax.jit(jax.vmap(lambda s: steady_state(soil, wheel, load, s, 0.0, spec)))(slips)
+            f = _curve(soil, wheel, jnp.asarray(load), slips, spec)
             for ax, y in zip(axes, (f.drawbar_pull, f.torque, f.sinkage * 1e3)):
                 ax.plot(slips, y, ls, color=c)
         for ax, q, sc in zip(axes, QUANTITIES, (1, 1, 1e3)):

@@ -22,7 +22,10 @@ f. the gap before and after: the RMS standardised residual on held-out slip leve
 Efficiency: every model in the loop is the full model (all effects compiled in) with the effects that
 are off held at their parameter value 0, which is exactly the base model (each effect vanishes with its
 parameter, tested). So one compiled program fits every candidate, fold and data set: a batch of
-Levenberg-Marquardt fits warm-started from the current optimum (vmapped), with per-fit masks.
+Levenberg-Marquardt fits warm-started from the current optimum (vmapped), with per-fit masks, in chunks of
+``CHUNK`` fits; the LM loop of a chunk stops as soon as all its fits have converged, and one forward-mode
+pass per iteration gives both residuals and Jacobian. Timing: ``rcast bench --suite discover`` (200-row
+data sets end to end; results/bench/).
 """
 from __future__ import annotations
 
@@ -98,14 +101,15 @@ def _residuals(problem: _Problem, base, data: FitData, u, mask, fixed):
     return ((y - data.meas) / data.scale[None, :]) * w
 
 
-@functools.partial(jax.jit, static_argnames=("problem", "iters"))
+@functools.partial(jax.jit, static_argnames=("problem",))
 def _lm_batch(problem, iters, base, data_b, u0_b, mask_b, fixed_b):
-    """B warm-started LM fits (each with its own training rows and free mask)."""
+    """B warm-started LM fits (each with its own training rows and free mask); ``iters`` is traced, so the
+    candidate refits and the longer polish share one compiled program."""
     def one(data, u0, mask, fixed):
         res = lambda uu: _residuals(problem, base, data, uu, mask, fixed).reshape(-1)  # noqa: E731
         u, f, done, _ = engine.levenberg_marquardt(res, u0, iters, free_mask=mask)
-        J = jax.jacfwd(res)(u) * mask[None, :]
-        return u, f, done, J.T @ J, jnp.sum(res(u) ** 2)
+        r, J = engine.residuals_and_jacobian(res, u, mask)
+        return u, f, done, J.T @ J, jnp.sum(r ** 2)
     return jax.vmap(one)(data_b, u0_b, mask_b, fixed_b)
 
 
@@ -118,7 +122,14 @@ def _all_residuals(problem, base, data_b, u_b, mask_b, fixed_b):
     return jax.vmap(one)(data_b, u_b, mask_b, fixed_b)
 
 
-CHUNK = 32  # fits per compiled call: every batch is cut into chunks of this size (one compiled shape)
+@functools.partial(jax.jit, static_argnames=("problem",))
+def _predict(problem, base, data, u_b, mask_b, fixed):
+    """Model predictions (B, R, 3) of the full model for B parameter vectors."""
+    return jax.vmap(lambda u, m: problem.model(_physical(problem, u, m, fixed), data, base))(u_b, mask_b)
+
+
+CHUNK = 8  # fits per compiled call: every batch is cut into chunks of this size (one compiled shape); small,
+#           because the last chunk is padded with copies and a chunk's LM loop runs until its slowest fit ends
 
 
 def _run_chunks(problem, iters, base, items, fixed):
@@ -132,7 +143,7 @@ def _run_chunks(problem, iters, base, items, fixed):
         u0_b = jnp.asarray(np.stack([it[1] for it in chunk]))
         mask_b = jnp.asarray(np.stack([it[2] for it in chunk]))
         fixed_b = jnp.asarray(np.tile(fixed, (CHUNK, 1)))
-        u, f, done, fisher, chi2 = _lm_batch(problem, iters, base, data_b, u0_b, mask_b, fixed_b)
+        u, f, done, fisher, chi2 = _lm_batch(problem, jnp.asarray(iters), base, data_b, u0_b, mask_b, fixed_b)
         r_all = _all_residuals(problem, base, data_b, u, mask_b, fixed_b)
         us.append(np.asarray(u)[:n])
         chis.append(np.asarray(chi2)[:n])
@@ -450,7 +461,6 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
 
 def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: DiscoverySettings, wall) -> DiscoveryResult:
     names = problem.space.names
-    full = SteadyModel(ModelSpec(effects=effects_lib.effect_names()))
     n = len(r.ds)
 
     def phys_of(ev):
@@ -461,8 +471,9 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
         return {k: float(ph[k]) for i, k in enumerate(names) if ev["mask"][i] > 0}
 
     data_full = r.data.replace(row_mask=jnp.ones_like(r.data.row_mask))
-    y_b = np.asarray(full(phys_of(r.before), data_full, soil_init))[:n]
-    y_a = np.asarray(full(phys_of(r.current), data_full, soil_init))[:n]
+    y_b, y_a = np.asarray(_predict(problem, soil_init, data_full, jnp.asarray(np.stack([r.before["u"], r.current["u"]])),
+                                   jnp.asarray(np.stack([r.before["mask"], r.current["mask"]])),
+                                   jnp.asarray(fixed)))[:, :n]
     r_b = _standardised(r.ds, r.data, r.before["residuals"])
     r_a = _standardised(r.ds, r.data, r.current["residuals"])
     return DiscoveryResult(

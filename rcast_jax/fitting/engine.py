@@ -88,38 +88,54 @@ def _losses(model, space, base, data, u):
     return jax.vmap(lambda uu: _loss(model, space, base, data, uu))(u)
 
 
-def levenberg_marquardt(res, u0, iters: int, lam0: float = 1e-3, free_mask=None):
-    """Fixed-count LM (vmappable): returns (u, loss, converged flag, iterations used).
+def residuals_and_jacobian(res, u, free_mask=None):
+    """(r, J) at u in one forward-mode pass (the primal is shared by every tangent direction); columns of
+    held directions (``free_mask`` 0) are zero."""
+    J, r = jax.jacfwd(lambda uu: (lambda v: (v, v))(res(uu)), has_aux=True)(u)
+    return r, (J if free_mask is None else J * free_mask[None, :])
 
-    ``free_mask`` (p,) of 0/1: directions with 0 are held (identity rows in the normal equations).
+
+def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None):
+    """LM with at most ``iters`` iterations (vmappable; ``iters`` may be traced): returns (u, loss, converged
+    flag, iterations used).
+
+    ``free_mask`` (p,) of 0/1: directions with 0 are held (identity rows in the normal equations). Each
+    iteration costs one forward-mode pass: the residuals and Jacobian at the accepted point are carried,
+    so a trial point's (r, J) is computed once and kept if the step is accepted. The loop ends when every
+    fit (under vmap: every lane) has converged, or after ``iters`` iterations.
     """
-    jac = jax.jacfwd(res)
     mask = jnp.ones_like(u0) if free_mask is None else free_mask
 
-    def body(carry, _):
-        u, lam, f, done, used = carry
-        r = res(u)
-        J = jac(u) * mask[None, :]
+    def cond(carry):
+        k, done = carry[0], carry[5]
+        return (k < iters) & ~done
+
+    def body(carry):
+        k, u, r, J, lam, done, used = carry
+        f = 0.5 * jnp.sum(r ** 2)
         A = J.T @ J
         g = J.T @ r
         A = A + jnp.diag(1.0 - mask)
         step = -jnp.linalg.solve(A + lam * jnp.diag(jnp.diag(A) + 1e-12), g) * mask
         u_new = u + step
-        f_new = 0.5 * jnp.sum(res(u_new) ** 2)
-        better = jnp.isfinite(f_new) & (f_new < f)
+        r_new, J_new = residuals_and_jacobian(res, u_new, mask)
+        f_new = 0.5 * jnp.sum(r_new ** 2)
+        better = jnp.isfinite(f_new) & (f_new < f) & jnp.all(jnp.isfinite(J_new))
         small = (jnp.linalg.norm(step) <= 1e-8 * (1.0 + jnp.linalg.norm(u))) | (
             jnp.abs(f - f_new) <= 1e-10 * (1.0 + f))
-        u = jnp.where(better & ~done, u_new, u)
+        take = better & ~done
+        u = jnp.where(take, u_new, u)
+        r = jnp.where(take, r_new, r)
+        J = jnp.where(take, J_new, J)
         lam = jnp.where(better, lam * 0.3, lam * 10.0)
-        f = jnp.where(better & ~done, f_new, f)
         used = used + jnp.where(done, 0, 1)
         done = done | (better & small) | (lam > 1e10)
-        return (u, lam, f, done, used), None
+        return k + 1, u, r, J, lam, done, used
 
-    f0 = 0.5 * jnp.sum(res(u0) ** 2)
-    (u, lam, f, done, used), _ = jax.lax.scan(body, (u0, jnp.asarray(lam0), f0, jnp.asarray(False), 0), None,
-                                              length=iters)
-    return u, f, done, used
+    r0, J0 = residuals_and_jacobian(res, u0, mask)
+    carry = (jnp.asarray(0), u0, r0, J0, jnp.asarray(lam0, dtype=u0.dtype), jnp.asarray(False), jnp.asarray(0))
+    _, u, r, J, lam, done, used = jax.lax.while_loop(cond, body, carry)
+    return u, 0.5 * jnp.sum(r ** 2), done, used
 
 
 def laplace(res, u, n_obs, p):
