@@ -99,6 +99,55 @@ def test_skid_with_small_shear_modulus_matches_independent_quadrature(K, s):
     assert float(f.torque) == pytest.approx(tq, abs=QUAD_REL * abs(fz) * r)
 
 
+def ref_grouser_thrust(soil, r, b, ng, hg, h, s, k_g=1.0):
+    """Lug (dFx, dFz, dT) of the grouser_thrust effect by adaptive quadrature, from its documented equation:
+    Rankine passive pressure on the buried lug face, wedge sharing chi, Janosi mobilisation at the tips."""
+    phi, c, K = math.radians(float(soil.friction_angle_deg)), float(soil.cohesion), float(soil.shear_modulus)
+    gamma = float(soil.density) * float(soil.gravity)
+    n_phi = math.tan(math.pi / 4 + phi / 2) ** 2
+    tf = math.acos(1 - h / r)
+    ttip = math.acos((r - h) / (r + hg))
+    kap = (1 - s) if s >= 0 else 1 / max(1 + s, 1e-2)
+    d0 = r - h
+
+    def f_t(t):
+        z_tip = max((r + hg) * math.cos(t) - d0, 0.0)
+        z_top = min(max(r * math.cos(t) - d0, 0.0), z_tip)
+        p = 0.5 * gamma * n_phi * (z_tip ** 2 - z_top ** 2) + 2 * c * math.sqrt(n_phi) * (z_tip - z_top)
+        chi = min(1.0, (2 * math.pi * (r + hg) / ng) / (max(z_tip - z_top, 1e-9) * math.sqrt(n_phi)))
+        j = (r + hg) * ((ttip - t) - kap * (math.sin(ttip) - math.sin(t)))
+        return k_g * ng / (2 * math.pi) * b * chi * p * math.copysign(1 - math.exp(-abs(j) / K), j)
+
+    jf = lambda t: (ttip - t) - kap * (math.sin(ttip) - math.sin(t))  # noqa: E731
+    grid = np.linspace(0.0, ttip, 2001)[:-1]
+    pts = [tf] + [brentq(jf, a, b_) for a, b_ in zip(grid[:-1], grid[1:]) if jf(a) * jf(b_) < 0]
+    opts = dict(epsabs=1e-13, epsrel=1e-11, limit=400, points=pts)
+    dfx = integrate.quad(lambda t: f_t(t) * math.cos(t), 0.0, ttip, **opts)[0]
+    dfz = integrate.quad(lambda t: f_t(t) * math.sin(t), 0.0, ttip, **opts)[0]
+    dt = (r + 0.5 * hg) * integrate.quad(f_t, 0.0, ttip, **opts)[0]
+    return dfx, dfz, dt
+
+
+@pytest.mark.parametrize("K,s,ng,hg", [(6e-4, -0.05, 12, 0.008), (1e-3, -0.05, 30, 0.005), (6e-4, -0.4, 12, 0.008),
+                                       (1e-2, 0.3, 18, 0.006)])
+def test_grouser_thrust_matches_independent_quadrature(K, s, ng, hg):
+    """The lug integral against its equation integrated adaptively; in skid the lug-tip shear displacement
+    changes sign inside the arc (a layer of width ~K / r that the reference locates by brentq)."""
+    soil = load_soil("lete_sand").set(shear_modulus=K)
+    r, b, h = 0.1, 0.06, 0.004  # ~ the steady sinkage at 70 N: the rim arc is short, the lug-tip arc longer
+    wheel = make_wheel(r, b, grouser_count=ng, grouser_height=hg)
+    with_g = forces_at_slip(soil, wheel, h, s, spec=ModelSpec(effects=("grouser_thrust",)))
+    base = forces_at_slip(soil, wheel, h, s)
+    got = [float(with_g.drawbar_pull - base.drawbar_pull), float(with_g.vertical_force - base.vertical_force),
+           float(with_g.torque - base.torque)]
+    ref = ref_grouser_thrust(soil, r, b, ng, hg, h, s)
+    scale = max(abs(ref[0]), abs(ref[1]))
+    assert abs(ref[0]) > 0.1  # the lugs carry a real force in every case
+    assert got[0] == pytest.approx(ref[0], abs=QUAD_REL * scale)
+    assert got[1] == pytest.approx(ref[1], abs=QUAD_REL * scale)
+    assert got[2] == pytest.approx(ref[2], abs=QUAD_REL * scale * r)
+
+
 def test_float32_gradients_are_finite_in_and_out_of_contact():
     """float32 (the GPU default): 1 - h/r rounds to 1 for tiny h, where d acos is infinite; the no-contact
     branch must not leak 0 * inf into the gradient (radius, sinkage, speeds)."""

@@ -93,9 +93,9 @@ def run(args: argparse.Namespace) -> int:
         save()
     res["ratios"] = _ratios(res)
     save()
-    _plot(res, out / "bench_throughput.png")
+    plotted = _plot(res, out / "bench_throughput.png") is not False
     _print_table(res)
-    print(f"wrote {out / 'bench.json'}, {out / 'bench_throughput.png'}")
+    print(f"wrote {out / 'bench.json'}" + (f", {out / 'bench_throughput.png'}" if plotted else ""))
     return 0
 
 
@@ -119,10 +119,12 @@ def _ratios(res) -> dict:
 
 
 def _plot(res, path):
+    if not any(res.get(k) for k in ("rover", "rover_variants", "testbed", "mjx_cpu", "c_mujoco_numpy")):
+        return False  # nothing with a throughput (e.g. only the discover suite ran)
     try:
         from rcast_jax.reports.figures import _plt, save
     except RuntimeError:
-        return
+        return False
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     kind = res["hardware"]["device_kind"]

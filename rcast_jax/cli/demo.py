@@ -52,10 +52,14 @@ def run(args: argparse.Namespace) -> int:
     write_csv(out / "testbed" / "five_treads.csv", ds, meta=provenance())
     figures.single_wheel({i: ds.select(ds.wheel_id == i).summary(load_step=None) for i in ids},
                          out / "testbed" / "five_treads.png", title="Five treads on dry sand, W = 30 N")
-    s03 = {i: float(np.mean(ds.drawbar_pull_N[(ds.wheel_id == i) & (np.abs(ds.slip - ds.slip[8]) < 1e-9)]))
-           for i in ids}
-    lines.append("five treads, drawbar pull at s = %.2f [N]: " % ds.slip[8]
-                 + ", ".join(f"{k} {v:.2f}" for k, v in s03.items()))
+    # the summary quotes the nominal soil (no trial scatter), so tread differences are not scatter
+    s_q = float(ds.slip[8])
+    nom = testbed.run([soil], ["dry_sand"], list(wheels), list(ids), [30.0], [s_q], "steady",
+                      ModelSpec(effects=("grouser_thrust",)), testbed.TestbedSettings(trials=1, variability=0.0))
+    s03 = {i: float(nom.drawbar_pull_N[nom.wheel_id == i][0]) for i in ids}
+    lines.append("five treads, drawbar pull at s = %.2f, nominal soil [N]: " % s_q
+                 + ", ".join(f"{k} {v:.2f}" for k, v in s03.items())
+                 + " (the plotted trials add 3 % soil scatter per trial)")
     # 3. fit to self-generated data
     true = load_soil("lete_sand")
     data = synthetic.make_dataset(true, [("w", make_wheel(0.1, 0.06))], [20.0, 40.0, 80.0],

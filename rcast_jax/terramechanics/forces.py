@@ -227,11 +227,15 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
         c_tip = (r - h) / (r + hg)
         # guard: d acos/dx is infinite at 1; the margin is one float eps (1e-12 rounds to 1 in float32)
         theta_tip = jnp.arccos(jnp.clip(c_tip, -1.0, 1.0 - jnp.finfo(c_tip.dtype).eps))
-        # two panels: the buried part of a lug face changes form where the rim itself leaves the soil
-        # (theta_f), a kink that a single Gauss panel would resolve only to ~1e-4
-        th_g1, w_g1 = _panel(theta_r, theta_f, x, w)
-        th_g2, w_g2 = _panel(theta_f, theta_tip, x, w)
-        th_g, w_g = jnp.concatenate([th_g1, th_g2]), jnp.concatenate([w_g1, w_g2])
+        # three panels: the buried part of a lug face changes form where the rim itself leaves the soil
+        # (theta_f), a kink that a single Gauss panel would resolve only to ~1e-4; and in skid the lug-tip
+        # shear displacement j_g changes sign at theta_0g (a layer of width ~K / r in angle)
+        theta_0g = shear_reversal_angle(theta_r, theta_tip, kappa)
+        theta_0g = jnp.where(theta_0g > theta_r, theta_0g, theta_f)
+        g_a, g_b = jnp.minimum(theta_f, theta_0g), jnp.maximum(theta_f, theta_0g)
+        lug_panels = [_panel(theta_r, g_a, x, w), _panel(g_a, g_b, x, w), _panel(g_b, theta_tip, x, w)]
+        th_g = jnp.concatenate([pt for pt, _ in lug_panels])
+        w_g = jnp.concatenate([pw for _, pw in lug_panels])
         j_g = (r + hg) * ((theta_tip - th_g) - kappa * (jnp.sin(theta_tip) - jnp.sin(th_g)))
         ctx = _Ctx(radius=r, width=b, sinkage=h, phi=phi, cohesion=soil.cohesion,
                    unit_weight=soil.density * soil.gravity, shear_modulus=soil.shear_modulus,
