@@ -26,12 +26,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
 
 from rcast_jax.chassis import inertia
+from rcast_jax.chassis.common import check_track, read_header, read_wheels
 from rcast_jax.chassis.spec import BodySpec, GeomSpec, JointSpec
 from rcast_jax.core.errors import ConfigError
 from rcast_jax.core.pytree import pytree_dataclass
@@ -142,11 +142,7 @@ class RockerBogieParams:
 # ---------------------------------------------------------------------------------------- loading
 def from_table(t: Table) -> RockerBogieConfig:
     """Read and validate a rocker-bogie config from a strict TOML table."""
-    src = t.source
-    t.string("family", choices=[FAMILY])
-    name = t.string("name", default=Path(src).stem if src != "<built-in>" else "rocker_bogie")
-    gravity = t.number("gravity", default=9.81, gt=0.0, unit="m/s^2")
-    track = t.number("track", gt=0.0, unit="m")
+    src, name, gravity, track = read_header(t, FAMILY, "rocker_bogie")
 
     b = t.table("body")
     body_mass = b.number("mass", gt=0.0, unit="kg")
@@ -163,13 +159,7 @@ def from_table(t: Table) -> RockerBogieConfig:
     middle = g.vector("middle_wheel", 2, unit="m")
     front = g.vector("front_wheel", 2, unit="m")
     g.finish()
-    w = t.table("wheels")
-    radius = w.number("radius", gt=0.0, unit="m")
-    width = w.number("width", gt=0.0, unit="m")
-    wheel_mass = w.number("mass", gt=0.0, unit="kg")
-    grousers = w.integer("grousers", default=0, ge=0, le=200)
-    grouser_height = w.number("grouser_height", default=0.0, ge=0.0, lt=radius, unit="m")
-    w.finish()
+    wheels = read_wheels(t)
     wheelbase = front[0] + pivot[0] - rear[0]
     default_size = (max(abs(wheelbase), 0.1), 0.75 * track, 0.2)
     body_size = b.vector("size", 3, default=default_size, gt=0.0, unit="m")
@@ -184,8 +174,7 @@ def from_table(t: Table) -> RockerBogieConfig:
         name=name, track=track, gravity=gravity, body_mass=body_mass, body_com=body_com,
         body_size=tuple(body_size), rocker_mass=rocker_mass, rocker_com=rocker_com, rear_wheel=rear,
         bogie_pivot=pivot, bogie_mass=bogie_mass, bogie_com=bogie_com, middle_wheel=middle,
-        front_wheel=front, wheel_radius=radius, wheel_width=width, wheel_mass=wheel_mass,
-        grousers=grousers, grouser_height=grouser_height, lock=tuple(lock), source=src, **kw)
+        front_wheel=front, lock=tuple(lock), source=src, **wheels, **kw)
     validate(cfg)
     return cfg
 
@@ -197,9 +186,7 @@ def validate(cfg: RockerBogieConfig) -> None:
     """
     src = cfg.source
     r = cfg.wheel_radius
-    if cfg.track <= cfg.wheel_width:
-        raise ConfigError(src, "track", f"= {cfg.track:g} m leaves the two wheel sides overlapping "
-                          f"(wheels.width = {cfg.wheel_width:g} m)", f"> wheels.width = {cfg.wheel_width:g} m")
+    check_track(cfg)
     if math.dist(cfg.middle_wheel, cfg.front_wheel) < 1e-9:
         raise ConfigError(src, "bogie.front_wheel", "coincides with bogie.middle_wheel",
                           "a point distinct from bogie.middle_wheel")

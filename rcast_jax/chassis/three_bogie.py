@@ -32,12 +32,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
 
 from rcast_jax.chassis import inertia
+from rcast_jax.chassis.common import check_track, read_header, read_wheels
 from rcast_jax.chassis.rocker_bogie import RockerBogieConfig, pose_for_heights
 from rcast_jax.chassis.spec import BodySpec, GeomSpec, JointSpec
 from rcast_jax.core.errors import ConfigError
@@ -138,11 +138,7 @@ class ThreeBogieParams:
 
 
 def from_table(t: Table) -> ThreeBogieConfig:
-    src = t.source
-    t.string("family", choices=[FAMILY])
-    name = t.string("name", default=Path(src).stem if src != "<built-in>" else FAMILY)
-    gravity = t.number("gravity", default=9.81, gt=0.0, unit="m/s^2")
-    track = t.number("track", gt=0.0, unit="m")
+    src, name, gravity, track = read_header(t, FAMILY, FAMILY)
     b = t.table("body")
     body_mass = b.number("mass", gt=0.0, unit="kg")
     body_com = b.vector("com", 3, unit="m")
@@ -168,13 +164,7 @@ def from_table(t: Table) -> ThreeBogieConfig:
     knee_k = lg.number("knee_stiffness", default=2000.0, gt=0.0, unit="N m/rad")
     knee_c = lg.number("knee_damping", default=20.0, ge=0.0, unit="N m s/rad")
     lg.finish()
-    w = t.table("wheels")
-    radius = w.number("radius", gt=0.0, unit="m")
-    width = w.number("width", gt=0.0, unit="m")
-    wheel_mass = w.number("mass", gt=0.0, unit="kg")
-    grousers = w.integer("grousers", default=0, ge=0, le=200)
-    grouser_height = w.number("grouser_height", default=0.0, ge=0.0, lt=radius, unit="m")
-    w.finish()
+    wheels = read_wheels(t)
     su = t.table("suspension", required=False)
     kw = dict(joint_damping=su.number("joint_damping", default=1.0, ge=0.0),
               wheel_armature=su.number("wheel_armature", default=0.01, ge=0.0),
@@ -189,17 +179,14 @@ def from_table(t: Table) -> ThreeBogieConfig:
         side_pivot=side_pivot, side_mass=side_mass, side_com=side_com, front_leg=front_leg, middle_leg=middle_leg,
         rear_pivot=rear_pivot, rear_mass=rear_mass, rear_com=rear_com, rear_leg=rear_leg, leg_length=leg_length,
         leg_mass=leg_mass, walking_angle_deg=walking, knee_stiffness=knee_k, knee_damping=knee_c,
-        wheel_radius=radius, wheel_width=width, wheel_mass=wheel_mass, grousers=grousers,
-        grouser_height=grouser_height, lock=tuple(lock), source=src, **kw)
+        lock=tuple(lock), source=src, **wheels, **kw)
     validate(cfg)
     return cfg
 
 
 def validate(cfg: ThreeBogieConfig) -> None:
     src = cfg.source
-    if cfg.track <= cfg.wheel_width:
-        raise ConfigError(src, "track", f"= {cfg.track:g} m leaves the two wheel sides overlapping",
-                          f"> wheels.width = {cfg.wheel_width:g} m")
+    check_track(cfg)
     if cfg.leg_length <= cfg.wheel_radius:
         raise ConfigError(src, "legs.length", f"= {cfg.leg_length:g} m puts the bogie inside the wheel",
                           f"> wheels.radius = {cfg.wheel_radius:g} m")

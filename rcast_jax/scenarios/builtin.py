@@ -10,7 +10,6 @@ from rcast_jax.scenarios.registry import Param, Scenario, ScenarioResult, frames
 def _step_descent() -> Scenario:
     def run(cfg, soil, p, progress):
         from rcast_jax import terrain as terrain_lib
-        from rcast_jax.chassis import mj_model
         from rcast_jax.chassis.model import build_rover
         from rcast_jax.scenarios import step_descent
 

@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from rcast_jax.core.pytree import pytree_dataclass, static_field
+from rcast_jax.core.pytree import pytree_dataclass
 from rcast_jax.core.smath import bisect, safe_pow
 from rcast_jax.terramechanics import effects as effects_lib
 from rcast_jax.terramechanics.params import Soil, Wheel

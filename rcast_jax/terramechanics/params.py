@@ -138,7 +138,7 @@ def make_wheel(radius, width, grouser_count=0, grouser_height=0.0, grouser_angle
     """Validated :class:`Wheel` (errors name the source and the offending key)."""
     checks = (("radius", radius, "> 0 [m]", radius > 0), ("width", width, "> 0 [m]", width > 0),
               ("grouser_count", grouser_count, ">= 0", grouser_count >= 0),
-              ("grouser_height", grouser_height, f">= 0 and < radius [m]", 0 <= grouser_height < radius),
+              ("grouser_height", grouser_height, ">= 0 and < radius [m]", 0 <= grouser_height < radius),
               ("grouser_angle_deg", grouser_angle_deg, "in (-90, 90) [deg]", -90 < grouser_angle_deg < 90))
     for key, val, allowed, ok in checks:
         if not (ok and math.isfinite(float(val))):

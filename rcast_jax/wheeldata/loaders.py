@@ -262,7 +262,7 @@ def load_roverdevkit(path: str | Path, source: str | None = None) -> WheelDatase
         torque_Nm=torque,
         sinkage_m=_num(path, rows, "meas_sinkage_m", empty_ok=True),
         extra=extra,
-        source=f"roverdevkit @ 686b43d digitised single-wheel points"
+        source="roverdevkit @ 686b43d digitised single-wheel points"
                + (f" (source={source})" if source else "") + f": {path}",
     )
 
