@@ -52,20 +52,14 @@ def _check_hidden(res):
 
 
 @pytest.mark.slow
-def test_two_hidden_effects_and_none_are_named_and_reported(tmp_path):
-    """CI's share of the hidden-effect study (the whole of it is the extended test below): two effects hidden
-    together -> both named; base-only data -> nothing named. One batched discovery; then ``rcast discover``
-    on the base-only data set (same shapes, so the compiled fits are reused) writes the report."""
-    two, none = CASES.index(("slip_sinkage", "bulldozing")), CASES.index(())
+def test_hidden_effects_are_named_exactly_and_reported(tmp_path):
+    """Seed 0 (CI): each effect alone -> exactly that effect; base only -> none; two effects -> both (random
+    soils; all 8 data sets in one batched discovery). Then ``rcast discover`` on the base-only data set
+    (same shapes, so the compiled fits are reused) writes the report. Seeds 1 and 2: the extended tests."""
     sets = _hidden(0)
-    res = discover_many([sets[two], sets[none]], load_soil("dry_sand"))
-    assert set(res[0].selected_effects) == {"slip_sinkage", "bulldozing"}, [(c["name"], c["reasons"])
-                                                                           for c in res[0].candidates]
-    assert res[0].gap_after < res[0].gap_before and res[0].numerics["ok"], res[0].numerics
-    assert res[1].selected_effects == [], [(c["name"], c["reasons"]) for c in res[1].candidates]
-    assert res[1].numerics["ok"], res[1].numerics
+    _check_hidden(discover_many(sets, load_soil("dry_sand")))
 
-    csv = write_csv(tmp_path / "d.csv", sets[none])
+    csv = write_csv(tmp_path / "d.csv", sets[CASES.index(())])
     out = tmp_path / "disc"
     assert rcast(["discover", str(csv), "--soil-init", "dry_sand", "--out", str(out)]) == 0
     rep = json.loads((out / "discovery.json").read_text())
@@ -79,16 +73,9 @@ def test_two_hidden_effects_and_none_are_named_and_reported(tmp_path):
 
 
 @pytest.mark.extended
-def test_hidden_effects_are_named_exactly():
-    """Seed 0: each effect alone -> exactly that effect; base only -> none; two effects -> both (random
-    soils). All 8 data sets go through one batched discovery (~10 minutes on 2 cores)."""
-    _check_hidden(discover_many(_hidden(0), load_soil("dry_sand")))
-
-
-@pytest.mark.extended
 def test_other_model_forms_still_name_the_right_effect():
     """Other authors' forms of the same physics still name our effect, and the trapezoid rule alone is not
-    mistaken for missing physics (4 data sets, one batch; ~6 minutes on 2 cores, so not in CI)."""
+    mistaken for missing physics (4 data sets, one batch; ~2 minutes on 2 cores)."""
     other = _other_forms()
     res = discover_many([d for _, d in other], load_soil("dry_sand"))
     for (case, _), r in zip(other, res):
@@ -98,5 +85,5 @@ def test_other_model_forms_still_name_the_right_effect():
 @pytest.mark.extended
 @pytest.mark.parametrize("seed", [1, 2])
 def test_hidden_effects_are_named_exactly_other_seeds(seed):
-    """More seeds (other soils per case, other noise): ~8 minutes each on 2 cores, so not in CI."""
+    """More seeds (other soils per case, other noise): ~2-3 minutes each on 2 cores."""
     _check_hidden(discover_many(_hidden(seed), load_soil("dry_sand")))
