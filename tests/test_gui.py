@@ -468,7 +468,8 @@ def test_browser_runs_list_compare_and_download(page, srv):
     shot(page, "compare.png")
 
 
-def test_cli_rcast_gui_serves_and_stops(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_cli_rcast_gui_serves_and_stops(tmp_path, sig):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     cmd = [sys.executable, "-c", "import sys; from rcast_jax.cli.main import main; sys.exit(main(sys.argv[1:]))",
            "gui", "--port", "0", "--runs-dir", str(tmp_path / "runs")]
@@ -480,7 +481,7 @@ def test_cli_rcast_gui_serves_and_stops(tmp_path):
         with urllib.request.urlopen(url + "/api/health", timeout=30) as r:
             assert json.loads(r.read()) == {"ok": True}
         assert (tmp_path / "runs").is_dir()
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         out, _err = proc.communicate(timeout=30)
         assert proc.returncode == 0 and "stopped" in out
     finally:

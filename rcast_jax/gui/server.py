@@ -901,6 +901,19 @@ def make_server(host: str = "127.0.0.1", port: int = 8765, runs_dir=None) -> tup
     return httpd, app
 
 
+def _stop_on_signals() -> None:
+    """Ctrl-C (SIGINT) and SIGTERM stop the server cleanly, also where the process was started with SIGINT
+    ignored (a background job of a non-interactive shell, where Python installs no Ctrl-C handler)."""
+    import signal
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, stop)
+
+
 def serve(host: str = "127.0.0.1", port: int = 8765, runs_dir=None) -> int:
     """Serve the GUI until interrupted (Ctrl-C); returns the exit code."""
     if not logging.getLogger().handlers:
@@ -912,6 +925,7 @@ def serve(host: str = "127.0.0.1", port: int = 8765, runs_dir=None) -> int:
         raise ConfigError("--port", None, f"= {port} cannot be used on {host} ({exc.strerror or exc})",
                           "a free port (--port 0 picks one)") from None
     h, p = httpd.server_address[:2]
+    _stop_on_signals()
     print(f"rcast gui: serving on http://{h}:{p}/  (runs in {app.runs_dir}; Ctrl-C stops)", flush=True)
     try:
         httpd.serve_forever()
