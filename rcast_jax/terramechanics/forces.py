@@ -125,16 +125,17 @@ def _smooth_panel(a, b, x, w):
     return a + span * t * t * (3.0 - 2.0 * t), jnp.abs(span) * 6.0 * t * (1.0 - t) * wt
 
 
-def shear_reversal_angle(theta_r, theta_f, kappa, iters: int = 48):
+def shear_reversal_angle(theta_r, theta_f, kappa, iters: int = 32):
     """theta_0 in (theta_r, theta_f) where j(theta) = (theta_f - theta) - kappa (sin theta_f - sin theta)
     changes sign, or theta_r when it does not.
 
     Only in skid (kappa > 1) and only if kappa cos(theta_f) < 1: then j > 0 just behind theta_f, j has its
     maximum at theta* = acos(1/kappa) and falls monotonically towards max(theta_r, -theta*); a root lies
-    there iff j < 0 at that end. Found by bisection (static iteration count), without gradient: the
+    there iff j < 0 at that end. Found by bisection (32 halvings of an interval < pi: 7e-10 rad, far inside
+    the shear layer's width K / r ~ 1e-3; static count; broadcasts over stacked angles), without gradient: the
     integrand is continuous across theta_0, so by Leibniz's rule the integrals do not depend on where the
     panel break is to first order."""
-    kappa, theta_r, theta_f = (jax.lax.stop_gradient(v) for v in (kappa, theta_r, theta_f))
+    kappa, theta_r, theta_f = jnp.broadcast_arrays(*(jax.lax.stop_gradient(v) for v in (kappa, theta_r, theta_f)))
     g = lambda t: (theta_f - t) - kappa * (jnp.sin(theta_f) - jnp.sin(t))  # noqa: E731
     t_star = jnp.arccos(jnp.clip(1.0 / jnp.maximum(kappa, 1.0), -1.0, 1.0))
     lo = jnp.maximum(theta_r, -t_star)
@@ -192,8 +193,18 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     theta_m = jnp.clip(theta_m, theta_r, theta_f)
 
     kappa = jnp.where(s >= 0.0, 1.0 - s, 1.0 / jnp.maximum(1.0 + s, _SKID_EPS))
+    lugs = any(e.forces is not None for e in enabled)
+    if lugs:
+        hg = wheel.grouser_height
+        c_tip = (r - h) / (r + hg)
+        # guard: d acos/dx is infinite at 1; the margin is one float eps (1e-12 rounds to 1 in float32)
+        theta_tip = jnp.arccos(jnp.clip(c_tip, -1.0, 1.0 - jnp.finfo(c_tip.dtype).eps))
+        # the shear reversal of the rim and of the lug tips, found together (one bisection loop)
+        both = shear_reversal_angle(theta_r[..., None], jnp.stack([theta_f, theta_tip], -1), kappa[..., None])
+        theta_0, theta_0g = both[..., 0], both[..., 1]
+    else:
+        theta_0 = shear_reversal_angle(theta_r, theta_f, kappa)
     # panel breaks: theta_m (stress kink) and theta_0 (shear reversal in skid; theta_m when there is none)
-    theta_0 = shear_reversal_angle(theta_r, theta_f, kappa)
     theta_0 = jnp.where(theta_0 > theta_r, theta_0, theta_m)
     brk_a, brk_b = jnp.minimum(theta_m, theta_0), jnp.maximum(theta_m, theta_0)
     x, w = gauss_legendre(spec.quad_order)
@@ -222,15 +233,10 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     j_y = r * kappa * (theta_f - theta) * jnp.abs(tan_beta)
     fy = -jnp.sign(tan_beta) * r * b * jnp.sum(weight * tau_max * (-jnp.expm1(-j_y / soil.shear_modulus)))
 
-    if any(e.forces is not None for e in enabled):
-        hg = wheel.grouser_height
-        c_tip = (r - h) / (r + hg)
-        # guard: d acos/dx is infinite at 1; the margin is one float eps (1e-12 rounds to 1 in float32)
-        theta_tip = jnp.arccos(jnp.clip(c_tip, -1.0, 1.0 - jnp.finfo(c_tip.dtype).eps))
+    if lugs:
         # three panels: the buried part of a lug face changes form where the rim itself leaves the soil
         # (theta_f), a kink that a single Gauss panel would resolve only to ~1e-4; and in skid the lug-tip
         # shear displacement j_g changes sign at theta_0g (a layer of width ~K / r in angle)
-        theta_0g = shear_reversal_angle(theta_r, theta_tip, kappa)
         theta_0g = jnp.where(theta_0g > theta_r, theta_0g, theta_f)
         g_a, g_b = jnp.minimum(theta_f, theta_0g), jnp.maximum(theta_f, theta_0g)
         lug_panels = [_panel(theta_r, g_a, x, w), _panel(g_a, g_b, x, w), _panel(g_b, theta_tip, x, w)]
