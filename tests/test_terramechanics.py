@@ -27,6 +27,12 @@ brentq = pytest.importorskip("scipy.optimize").brentq
 QUAD_REL = 2e-6  # the production order vs adaptive quadrature (the requirement; measured 8.8e-9 at order 16)
 
 
+def sign_changes(f, a, b, n=2000):
+    """Every root of f in [a, b) where it changes sign on a grid of n intervals (brentq on each)."""
+    grid = np.linspace(a, b, n + 1)[:-1]
+    return [brentq(f, x0, x1) for x0, x1 in zip(grid[:-1], grid[1:]) if f(x0) * f(x1) < 0]
+
+
 def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0):
     """Wong-Reece (Fz, Fx, T) by adaptive quadrature, from the textbook equations."""
     n, kc, kphi = float(soil.n), float(soil.k_c), float(soil.k_phi)
@@ -46,10 +52,8 @@ def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0):
         j = r * ((tf - t) - kap * (math.sin(tf) - math.sin(t)))
         return (c + sigma(t) * math.tan(phi)) * math.copysign(1 - math.exp(-abs(j) / K), j)
 
-    pts = [tm]
     jf = lambda t: (tf - t) - kap * (math.sin(tf) - math.sin(t))  # noqa: E731
-    grid = np.linspace(tr, tf, 2001)[:-1]  # shear reversal (skid): where j changes sign inside the arc
-    pts += [brentq(jf, a, b_) for a, b_ in zip(grid[:-1], grid[1:]) if jf(a) * jf(b_) < 0]
+    pts = [tm] + sign_changes(jf, tr, tf)  # shear reversal (skid): where j changes sign inside the arc
     opts = dict(epsabs=0.0, epsrel=1e-12, limit=400, points=pts)
     fz = r * b * integrate.quad(lambda t: sigma(t) * math.cos(t) + tau(t) * math.sin(t), tr, tf, **opts)[0]
     fx = r * b * integrate.quad(lambda t: tau(t) * math.cos(t) - sigma(t) * math.sin(t), tr, tf, **opts)[0]
@@ -119,8 +123,7 @@ def ref_grouser_thrust(soil, r, b, ng, hg, h, s, k_g=1.0):
         return k_g * ng / (2 * math.pi) * b * chi * p * math.copysign(1 - math.exp(-abs(j) / K), j)
 
     jf = lambda t: (ttip - t) - kap * (math.sin(ttip) - math.sin(t))  # noqa: E731
-    grid = np.linspace(0.0, ttip, 2001)[:-1]
-    pts = [tf] + [brentq(jf, a, b_) for a, b_ in zip(grid[:-1], grid[1:]) if jf(a) * jf(b_) < 0]
+    pts = [tf] + sign_changes(jf, 0.0, ttip)
     opts = dict(epsabs=1e-13, epsrel=1e-11, limit=400, points=pts)
     dfx = integrate.quad(lambda t: f_t(t) * math.cos(t), 0.0, ttip, **opts)[0]
     dfz = integrate.quad(lambda t: f_t(t) * math.sin(t), 0.0, ttip, **opts)[0]

@@ -214,7 +214,6 @@ def discover_case(cases=DISCOVER_CASES, trials=5, seed=11, timeout_s=1800):
             row = {"case": name, "hidden": list(hidden), "rows": len(ds), "wall_s": wall, "rc": r.returncode}
             if r.returncode == 0:
                 d = json.loads((Path(tmp) / name / "discovery.json").read_text())
-                d = d.get("data", d)
                 row.update(selected=d["selected_effects"], gap_before=d["gap_before"], gap_after=d["gap_after"],
                            exact=sorted(d["selected_effects"]) == sorted(hidden))
             else:

@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         save()
     res["ratios"] = _ratios(res)
     save()
-    plotted = _plot(res, out / "bench_throughput.png") is not False
+    plotted = _plot(res, out / "bench_throughput.png")
     _print_table(res)
     print(f"wrote {out / 'bench.json'}" + (f", {out / 'bench_throughput.png'}" if plotted else ""))
     return 0
@@ -118,7 +118,8 @@ def _ratios(res) -> dict:
     return out
 
 
-def _plot(res, path):
+def _plot(res, path) -> bool:
+    """The throughput plot; False (nothing written) when no case has a throughput or matplotlib is missing."""
     if not any(res.get(k) for k in ("rover", "rover_variants", "testbed", "mjx_cpu", "c_mujoco_numpy")):
         return False  # nothing with a throughput (e.g. only the discover suite ran)
     try:
@@ -146,6 +147,7 @@ def _plot(res, path):
     ax.set_title(f"rcast-jax throughput: {kind}, CPU {res['hardware']['cpu_model'][:40]}", fontsize=8)
     fig.tight_layout()
     save(fig, path)
+    return True
 
 
 def _print_table(res):

@@ -107,9 +107,8 @@ def _lm_batch(problem, iters, base, data_b, u0_b, mask_b, fixed_b):
     candidate refits and the longer polish share one compiled program."""
     def one(data, u0, mask, fixed):
         res = lambda uu: _residuals(problem, base, data, uu, mask, fixed).reshape(-1)  # noqa: E731
-        u, f, done, _ = engine.levenberg_marquardt(res, u0, iters, free_mask=mask)
-        r, J = engine.residuals_and_jacobian(res, u, mask)
-        return u, f, done, J.T @ J, jnp.sum(r ** 2)
+        lm = engine.levenberg_marquardt(res, u0, iters, free_mask=mask)
+        return lm.u, lm.loss, lm.converged, lm.jacobian.T @ lm.jacobian, jnp.sum(lm.residuals ** 2)
     return jax.vmap(one)(data_b, u0_b, mask_b, fixed_b)
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -95,9 +96,18 @@ def residuals_and_jacobian(res, u, free_mask=None):
     return r, (J if free_mask is None else J * free_mask[None, :])
 
 
-def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None):
-    """LM with at most ``iters`` iterations (vmappable; ``iters`` may be traced): returns (u, loss, converged
-    flag, iterations used).
+class LMResult(NamedTuple):
+    u: jnp.ndarray
+    loss: jnp.ndarray
+    converged: jnp.ndarray
+    iterations: jnp.ndarray
+    residuals: jnp.ndarray  # r at u
+    jacobian: jnp.ndarray   # J at u (held columns zero)
+
+
+def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None) -> LMResult:
+    """LM with at most ``iters`` iterations (vmappable; ``iters`` may be traced): returns u, the loss, the
+    converged flag, the iterations used, and the residuals and Jacobian at u (for the covariance).
 
     ``free_mask`` (p,) of 0/1: directions with 0 are held (identity rows in the normal equations). Each
     iteration costs one forward-mode pass: the residuals and Jacobian at the accepted point are carried,
@@ -135,12 +145,11 @@ def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None):
     r0, J0 = residuals_and_jacobian(res, u0, mask)
     carry = (jnp.asarray(0), u0, r0, J0, jnp.asarray(lam0, dtype=u0.dtype), jnp.asarray(False), jnp.asarray(0))
     _, u, r, J, lam, done, used = jax.lax.while_loop(cond, body, carry)
-    return u, 0.5 * jnp.sum(r ** 2), done, used
+    return LMResult(u, 0.5 * jnp.sum(r ** 2), done, used, r, J)
 
 
-def laplace(res, u, n_obs, p):
-    J = jax.jacfwd(res)(u)
-    r = res(u)
+def laplace(r, J, n_obs, p):
+    """Laplace covariance from the residuals r and Jacobian J at the optimum."""
     chi2 = jnp.sum(r ** 2)
     dof = jnp.maximum(n_obs - p, 1)
     s2 = chi2 / dof
@@ -152,10 +161,10 @@ def laplace(res, u, n_obs, p):
 @functools.partial(jax.jit, static_argnames=("model", "space", "iters"))
 def _polish(model, space, iters, base, data, u0):
     res = lambda uu: residuals(model, space, base, data, uu)  # noqa: E731
-    u, f, done, used = levenberg_marquardt(res, u0, iters)
+    lm = levenberg_marquardt(res, u0, iters)
     n_obs = jnp.sum(data.mask * data.row_mask[:, None])
-    cov, s2, chi2, A = laplace(res, u, n_obs, len(space.names))
-    return u, f, done, used, cov, s2, chi2, A
+    cov, s2, chi2, A = laplace(lm.residuals, lm.jacobian, n_obs, len(space.names))
+    return lm.u, lm.loss, lm.converged, lm.iterations, cov, s2, chi2, A
 
 
 @dataclasses.dataclass
@@ -227,10 +236,10 @@ def _fit_many(model, space, settings, base, batch, u0s):
 
         us, ls = jax.vmap(run_start)(u0s)
         ls = jnp.where(jnp.isfinite(ls), ls, jnp.inf)
-        u, f, done, _ = levenberg_marquardt(res, us[jnp.argmin(ls)], settings.lm_iters)
+        lm = levenberg_marquardt(res, us[jnp.argmin(ls)], settings.lm_iters)
         n_obs = jnp.sum(data.mask * data.row_mask[:, None])
-        cov, s2, _, _ = laplace(res, u, n_obs, len(space.names))
-        return u, f, cov, s2, done
+        cov, s2, _, _ = laplace(lm.residuals, lm.jacobian, n_obs, len(space.names))
+        return lm.u, lm.loss, cov, s2, lm.converged
 
     return jax.vmap(one)(batch)
 
