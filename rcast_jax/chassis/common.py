@@ -34,3 +34,10 @@ def check_track(cfg) -> None:
     if cfg.track <= cfg.wheel_width:
         raise ConfigError(cfg.source, "track", f"= {cfg.track:g} m leaves the two wheel sides overlapping "
                           f"(wheels.width = {cfg.wheel_width:g} m)", f"> wheels.width = {cfg.wheel_width:g} m")
+
+
+def check_grousers(cfg) -> None:
+    """Grousers stand on the rim: 0 <= grouser height < wheel radius (also when a sweep varies both)."""
+    if not 0.0 <= cfg.grouser_height < cfg.wheel_radius:
+        raise ConfigError(cfg.source, "wheels.grouser_height", f"= {cfg.grouser_height:g} m is out of range",
+                          f">= 0 and < wheels.radius = {cfg.wheel_radius:g} m")

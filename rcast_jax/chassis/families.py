@@ -23,6 +23,14 @@ class Family:
     motor_joints: Callable
     flat_qpos: Callable
     quasistatic_config: Callable
+    # array-built variants (rcast_jax.chassis.variants): sweepable fields with lower bounds, validity reasons,
+    # and the array forms of the checks, the flat-ground pose, the wheelbase and the total mass
+    sweepable: dict = dataclasses.field(default_factory=dict)
+    reasons: tuple = ()
+    array_checks: Callable | None = None
+    flat_qpos_xp: Callable | None = None
+    wheelbase_xp: Callable | None = None
+    total_mass_xp: Callable | None = None
     doc: str = ""
 
 
@@ -37,7 +45,9 @@ def _rocker_bogie() -> Family:
         name=rb.FAMILY, from_table=rb.from_table, body_table=rb.body_table,
         wheel_names=lambda cfg: rb.WHEEL_NAMES, differential_pairs=rb.differential_pairs,
         joint_roles=roles, motor_joints=lambda cfg: tuple(f"spin_{w}" for w in rb.WHEEL_NAMES),
-        flat_qpos=rb.flat_qpos, quasistatic_config=lambda cfg: cfg, doc=rb.__doc__ or "",
+        flat_qpos=rb.flat_qpos, quasistatic_config=lambda cfg: cfg, sweepable=rb.SWEEPABLE, reasons=rb.REASONS,
+        array_checks=rb.array_checks, flat_qpos_xp=rb.flat_qpos_xp, wheelbase_xp=rb.wheelbase_xp,
+        total_mass_xp=rb.total_mass_xp, doc=rb.__doc__ or "",
     )
 
 
@@ -47,7 +57,9 @@ def _three_bogie() -> Family:
     return Family(
         name=tb.FAMILY, from_table=tb.from_table, body_table=tb.body_table, wheel_names=lambda cfg: tb.WHEEL_NAMES,
         differential_pairs=lambda cfg: (), joint_roles=tb.joint_roles, motor_joints=tb.motor_joints,
-        flat_qpos=tb.flat_qpos, quasistatic_config=tb.quasistatic_config, doc=tb.__doc__ or "")
+        flat_qpos=tb.flat_qpos, quasistatic_config=tb.quasistatic_config, sweepable=tb.SWEEPABLE, reasons=tb.REASONS,
+        array_checks=tb.array_checks, flat_qpos_xp=tb.flat_qpos_xp, wheelbase_xp=tb.wheelbase_xp,
+        total_mass_xp=tb.total_mass_xp, doc=tb.__doc__ or "")
 
 
 _FAMILIES: dict[str, Callable[[], Family]] = {"rocker_bogie": _rocker_bogie, "three_bogie": _three_bogie}

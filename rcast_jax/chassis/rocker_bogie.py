@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from rcast_jax.chassis import inertia
-from rcast_jax.chassis.common import check_track, read_header, read_wheels
+from rcast_jax.chassis.common import check_grousers, check_track, read_header, read_wheels
 from rcast_jax.chassis.spec import BodySpec, GeomSpec, JointSpec
 from rcast_jax.core.errors import ConfigError
 from rcast_jax.core.pytree import pytree_dataclass
@@ -215,6 +215,7 @@ def validate(cfg: RockerBogieConfig) -> None:
                               f"lies {ground - p[1]:.3f} m below the ground when the wheels stand on flat ground, "
                               "so the wheels cannot touch the ground",
                               "pivots above the wheels' contact line (clearance > 0)")
+    check_grousers(cfg)
 
 
 # ---------------------------------------------------------------------------------------- geometry
@@ -361,3 +362,95 @@ def flat_qpos(cfg, layout, ground_z: float = 0.0, rear_x: float = 0.0, depth: fl
     for name, qadr in zip(layout.suspension_names, layout.suspension_qpos):
         q[qadr] = bogie if name.startswith("bogie") else 0.0
     return q
+
+
+# ---------------------------------------------------------------------------------------- array-built variants
+# The same geometry as above for arrays inside jit / vmap / grad (rcast_jax.chassis.variants): no Python
+# branches on values, validity as boolean masks in the order of ``validate``'s checks.
+
+# Fields a sweep may vary (besides grousers, grouser_height, gravity), with their lower bounds:
+# (bound, inclusive); None: any value. Vector fields take a component (``rear_wheel.x``).
+SWEEPABLE = dict(body_mass=(0.0, False), body_com=None, body_size=(0.0, False), rocker_mass=(0.0, False),
+                 rocker_com=None, rear_wheel=None, bogie_pivot=None, bogie_mass=(0.0, False), bogie_com=None,
+                 middle_wheel=None, front_wheel=None, wheel_radius=(0.0, False), wheel_width=(0.0, False),
+                 wheel_mass=(0.0, False), track=(0.0, False), link_thickness=(0.0, False),
+                 differential_stiffness=(0.0, True), differential_damping=(0.0, True))
+
+# (key, problem) of each validity check, in the order ``validate`` makes them; code = index + 1.
+REASONS = (
+    ("track", "leaves the two wheel sides overlapping (track <= wheels.width)"),
+    ("bogie.front_wheel", "coincides with bogie.middle_wheel"),
+    ("rocker.rear_wheel", "admits no pose with all six wheels on flat ground"),
+    ("bogie.front_wheel", "gives wheels out of order on flat ground (rear x < middle x < front x fails)"),
+    ("bogie.middle_wheel", "puts the rear and middle wheels closer than 2 * wheels.radius, so they overlap"),
+    ("bogie.front_wheel", "puts the middle and front wheels closer than 2 * wheels.radius, so they overlap"),
+    ("rocker.rear_wheel", "puts the rocker pivot below the ground when the wheels stand on flat ground"),
+    ("rocker.bogie_pivot", "lies below the ground when the wheels stand on flat ground"),
+    ("wheels.grouser_height", "is not below wheels.radius"),
+)
+
+
+def solve_sin_cos_xp(a, b, c):
+    """Array form of :func:`_solve_sin_cos` (root nearest 0): (root, solvable mask)."""
+    xp = xp_of(a, b, c)
+    amp = xp.hypot(a, b)
+    ok = (amp >= 1e-15) & (xp.abs(c) <= amp * (1 + 1e-12))
+    amp_safe = xp.where(amp >= 1e-15, amp, 1.0)  # guard: no direction at all (reported through ``ok``)
+    base = xp.arctan2(a, b)
+    d = xp.arccos(xp.clip(c / amp_safe, -1.0, 1.0))
+    two_pi = 2.0 * math.pi
+    r1, r2 = base + d, base - d
+    r1 = r1 - two_pi * xp.round(r1 / two_pi)  # IEEE remainder, as math.remainder
+    r2 = r2 - two_pi * xp.round(r2 / two_pi)
+    return xp.where(xp.abs(r1) <= xp.abs(r2), r1, r2), ok
+
+
+def flat_pose_xp(p):
+    """(pitch, bogie angle, solvable) of the flat-ground pose from params ``p`` (arrays)."""
+    w = p.middle_wheel - p.front_wheel
+    phi, ok1 = solve_sin_cos_xp(-w[0], w[1], 0.0 * w[0])
+    m_z = rot(phi, p.middle_wheel)[1]
+    v = p.rear_wheel - p.bogie_pivot
+    pitch, ok2 = solve_sin_cos_xp(-v[0], v[1], m_z)
+    return pitch, phi - pitch, ok1 & ok2
+
+
+def array_checks(cfg0, p, grouser_height):
+    """Boolean 'bad' flags in the order of :data:`REASONS` for params ``p`` (arrays, one variant)."""
+    xp = xp_of(p.wheel_radius, p.track)
+    r = p.wheel_radius
+    pitch, bogie, ok = flat_pose_xp(p)
+    c = planar_wheel_centres(p, pitch, bogie)
+    dist = lambda a, b: xp.sqrt(xp.sum((a - b) ** 2))  # noqa: E731
+    ground = c["rear"][1] - r
+    return (p.track <= p.wheel_width, dist(p.middle_wheel, p.front_wheel) < 1e-9, ~ok,
+            ~((c["rear"][0] < c["middle"][0]) & (c["middle"][0] < c["front"][0])),
+            dist(c["rear"], c["middle"]) < 2.0 * r, dist(c["middle"], c["front"]) < 2.0 * r,
+            0.0 - ground <= 0.0, c["pivot"][1] - ground <= 0.0,
+            ~((grouser_height >= 0.0) & (grouser_height < r)))
+
+
+def flat_qpos_xp(cfg0, p, layout, ground_z=0.0, rear_x=0.0, depth=0.0):
+    """Array form of :func:`flat_qpos` (the rover at rest on flat ground) from params ``p``."""
+    import jax.numpy as xp
+    pitch, bogie, _ = flat_pose_xp(p)
+    c = planar_wheel_centres(p, pitch, bogie)
+    q = xp.zeros(layout.nq, dtype=p.wheel_radius.dtype)
+    q = q.at[0].set(rear_x - c["rear"][0])
+    q = q.at[2].set(ground_z + p.wheel_radius - depth - c["rear"][1])
+    q = q.at[3].set(xp.cos(0.5 * pitch)).at[5].set(xp.sin(0.5 * pitch))
+    for name, qadr in zip(layout.suspension_names, layout.suspension_qpos):
+        if name.startswith("bogie"):
+            q = q.at[qadr].set(bogie)
+    return q
+
+
+def wheelbase_xp(cfg0, p):
+    """Front minus rear wheel-centre x in the flat-ground pose [m]."""
+    pitch, bogie, _ = flat_pose_xp(p)
+    c = planar_wheel_centres(p, pitch, bogie)
+    return c["front"][0] - c["rear"][0]
+
+
+def total_mass_xp(cfg0, p):
+    return p.body_mass + 2 * (p.rocker_mass + p.bogie_mass) + 6 * p.wheel_mass

@@ -37,7 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from rcast_jax.chassis import inertia
-from rcast_jax.chassis.common import check_track, read_header, read_wheels
+from rcast_jax.chassis.common import check_grousers, check_track, read_header, read_wheels
 from rcast_jax.chassis.rocker_bogie import RockerBogieConfig, pose_for_heights
 from rcast_jax.chassis.spec import BodySpec, GeomSpec, JointSpec
 from rcast_jax.core.errors import ConfigError
@@ -208,6 +208,7 @@ def validate(cfg: ThreeBogieConfig) -> None:
         if gap < 2 * cfg.wheel_radius:
             raise ConfigError(src, key, f"puts adjacent wheels {gap:.3f} m apart, so they overlap",
                               f">= 2 * wheels.radius = {2 * cfg.wheel_radius:.3f} m")
+    check_grousers(cfg)
 
 
 def quasistatic_config(cfg: ThreeBogieConfig) -> RockerBogieConfig:
@@ -342,3 +343,82 @@ def flat_qpos(cfg, layout, ground_z: float = 0.0, rear_x: float = 0.0, depth: fl
         if name.startswith("side_pitch"):
             out[adr] = bogie
     return out
+
+
+# ---------------------------------------------------------------------------------------- array-built variants
+# Array forms for jit / vmap / grad (rcast_jax.chassis.variants); validity masks in ``validate``'s order.
+SWEEPABLE = dict(body_mass=(0.0, False), body_com=None, body_size=(0.0, False), side_pivot=None,
+                 side_mass=(0.0, False), side_com=None, front_leg=None, middle_leg=None, rear_pivot=None,
+                 rear_mass=(0.0, False), rear_com=None, rear_leg=None, leg_length=(0.0, False),
+                 leg_mass=(0.0, False), wheel_radius=(0.0, False), wheel_width=(0.0, False),
+                 wheel_mass=(0.0, False), track=(0.0, False), link_thickness=(0.0, False))
+
+REASONS = (
+    ("track", "leaves the two wheel sides overlapping (track <= wheels.width)"),
+    ("legs.length", "puts the bogie inside the wheel (legs.length <= wheels.radius)"),
+    ("rear_bogie.leg", "admits no pose with all six wheels on flat ground"),
+    ("side_bogie.front_leg", "gives wheels out of order on flat ground (rear x < middle x < front x fails)"),
+    ("side_bogie.middle_leg", "puts the rear and middle wheels closer than 2 * wheels.radius, so they overlap"),
+    ("side_bogie.front_leg", "puts the middle and front wheels closer than 2 * wheels.radius, so they overlap"),
+    ("wheels.grouser_height", "is not below wheels.radius"),
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Planar:
+    """The planar rocker-bogie geometry of :func:`quasistatic_config` as arrays."""
+
+    rear_wheel: object
+    bogie_pivot: object
+    middle_wheel: object
+    front_wheel: object
+
+
+def planar_equivalent_xp(cfg0, p) -> _Planar:
+    """Array form of the geometry part of :func:`quasistatic_config` (walking angle from ``cfg0``)."""
+    xp = xp_of(p.leg_length, p.rear_pivot)
+    a = math.radians(cfg0.walking_angle_deg)
+    off = xp.stack([p.leg_length * math.sin(a), -p.leg_length * math.cos(a)])
+    return _Planar(rear_wheel=p.rear_pivot + p.rear_leg + off, bogie_pivot=p.side_pivot,
+                   middle_wheel=p.middle_leg + off, front_wheel=p.front_leg + off)
+
+
+def array_checks(cfg0, p, grouser_height):
+    from rcast_jax.chassis.rocker_bogie import flat_pose_xp, planar_wheel_centres
+    xp = xp_of(p.wheel_radius, p.track)
+    r = p.wheel_radius
+    q = planar_equivalent_xp(cfg0, p)
+    pitch, bog, ok = flat_pose_xp(q)
+    c = planar_wheel_centres(q, pitch, bog)
+    dist = lambda a, b: xp.sqrt(xp.sum((a - b) ** 2))  # noqa: E731
+    return (p.track <= p.wheel_width, p.leg_length <= r, ~ok,
+            ~((c["rear"][0] < c["middle"][0]) & (c["middle"][0] < c["front"][0])),
+            dist(c["rear"], c["middle"]) < 2 * r, dist(c["middle"], c["front"]) < 2 * r,
+            ~((grouser_height >= 0.0) & (grouser_height < r)))
+
+
+def flat_qpos_xp(cfg0, p, layout, ground_z=0.0, rear_x=0.0, depth=0.0):
+    import jax.numpy as jnp_
+    from rcast_jax.chassis.rocker_bogie import flat_pose_xp, planar_wheel_centres
+    q = planar_equivalent_xp(cfg0, p)
+    pitch, bogie, _ = flat_pose_xp(q)
+    c = planar_wheel_centres(q, pitch, bogie)
+    out = jnp_.zeros(layout.nq, dtype=p.wheel_radius.dtype)
+    out = out.at[0].set(rear_x - c["rear"][0]).at[2].set(ground_z + p.wheel_radius - depth - c["rear"][1])
+    out = out.at[3].set(jnp_.cos(0.5 * pitch)).at[5].set(jnp_.sin(0.5 * pitch))
+    for name, adr in zip(layout.suspension_names, layout.suspension_qpos):
+        if name.startswith("side_pitch"):
+            out = out.at[adr].set(bogie)
+    return out
+
+
+def wheelbase_xp(cfg0, p):
+    from rcast_jax.chassis.rocker_bogie import flat_pose_xp, planar_wheel_centres
+    q = planar_equivalent_xp(cfg0, p)
+    pitch, bog, _ = flat_pose_xp(q)
+    c = planar_wheel_centres(q, pitch, bog)
+    return c["front"][0] - c["rear"][0]
+
+
+def total_mass_xp(cfg0, p):
+    return p.body_mass + 2 * p.side_mass + p.rear_mass + 6 * (p.leg_mass + p.wheel_mass)

@@ -36,13 +36,18 @@ def run_sweep(args: argparse.Namespace) -> int:
         jax.distributed.initialize()
         index, count = jax.process_index(), jax.process_count()
     out = out_dir(args.out)
-    n_shards = -(-spec.samples // spec.shard_size)
     t0 = time.time()
-    print(f"sweep {spec.name}: {spec.samples} variants x {max(len(spec.soils), 1)} soils, {n_shards} shards of "
-          f"{spec.shard_size}, scenarios {', '.join(spec.scenarios)}, devices {jax.devices()}")
-    with Progress(n_shards, f"sweep {spec.name}", enabled=progress_enabled()) as bar:
-        summary = run(spec, out, progress=bar, max_shards=args.max_shards, process_index=index, process_count=count)
-    print(f"sweep {spec.name}: ran {summary['ran']} shards in {time.time() - t0:.1f} s; "
+    print(f"sweep {spec.name}: {spec.samples} variants x {max(len(spec.soils), 1)} soils, scenarios "
+          f"{', '.join(spec.scenarios)}, shard size {spec.shard_size or 'from the device'}, devices {jax.devices()}",
+          flush=True)
+    log = (lambda m: print(f"sweep {spec.name}: {m}", flush=True)) if progress_enabled() else None
+    with Progress(1, f"sweep {spec.name} (env-steps)", enabled=progress_enabled()) as bar:
+        summary = run(spec, out, progress=bar, max_shards=args.max_shards, process_index=index, process_count=count,
+                      log=log)
+    wall = time.time() - t0
+    rate = summary["env_steps"] / wall if wall > 0 else float("nan")
+    print(f"sweep {spec.name}: ran {summary['ran']} of {summary['n_shards']} shards of {summary['shard_size']} in "
+          f"{wall:.1f} s ({rate:.3g} env-steps/s end to end); "
           f"{'complete' if summary['complete'] else 'incomplete (run again to resume)'}; wrote {out}")
     return 0
 

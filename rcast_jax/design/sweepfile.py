@@ -5,7 +5,7 @@
     samples = 10000
     sampling = "sobol"                 # grid | random | lhs | sobol
     seed = 0
-    shard_size = 2048                  # fixed shard shape (no recompilation between shards)
+    shard_size = 2048                  # optional fixed shard shape (default: chosen from the device's memory)
     soils = ["dry_sand", "lete_sand"]
     scenarios = ["step_climb", "flat_drive"]
 
@@ -31,12 +31,12 @@ import hashlib
 import json
 from pathlib import Path
 
+from rcast_jax.chassis.variants import check_range, setter
 from rcast_jax.core.errors import ConfigError
 from rcast_jax.core.tomlcfg import read_toml
+from rcast_jax.scenarios.arrays import ARRAY_SCENARIOS as SWEEP_SCENARIOS
 
 SAMPLINGS = ("grid", "random", "lhs", "sobol")
-SWEEP_SCENARIOS = ("step_climb", "flat_drive", "drawbar_pull", "slope_climb", "tipover")
-_COMPONENT = {"x": 0, "y": 1, "z": 2}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,7 +47,7 @@ class SweepSpec:
     samples: int
     sampling: str
     seed: int
-    shard_size: int
+    shard_size: int | None     # None: chosen from the device's memory
     soils: tuple
     scenarios: tuple
     parameters: tuple          # ((name, lo, hi), ...)
@@ -64,42 +64,10 @@ class SweepSpec:
         return hashlib.sha256(json.dumps(self.to_json(), sort_keys=True).encode()).hexdigest()[:16]
 
 
-def parameter_setter(cfg, name: str, source: str):
-    """(field, component or None) for a sweep parameter name, checked against the base config."""
-    field, _, comp = name.partition(".")
-    if not hasattr(cfg, field) or field in ("name", "source", "lock", "family"):
-        numeric = [f.name for f in dataclasses.fields(cfg) if isinstance(getattr(cfg, f.name), (int, float, tuple))
-                   and f.name not in ("lock",)]
-        raise ConfigError(source, f"parameters.{name}", f"is not a parameter of chassis '{cfg.name}'",
-                          ", ".join(numeric))
-    val = getattr(cfg, field)
-    if isinstance(val, tuple):
-        comps = {2: ("x", "z"), 3: ("x", "y", "z")}[len(val)]
-        if comp not in comps:
-            raise ConfigError(source, f"parameters.{name}", f"needs a component of the {len(val)}-vector '{field}'",
-                              ", ".join(f"{field}.{c}" for c in comps))
-        return field, (comps.index(comp))
-    if comp:
-        raise ConfigError(source, f"parameters.{name}", f"'{field}' is a scalar and has no component '{comp}'",
-                          field)
-    if not isinstance(val, (int, float)) or isinstance(val, bool):
-        raise ConfigError(source, f"parameters.{name}", "is not numeric", "a numeric chassis field")
-    return field, None
-
-
 def apply(cfg, spec_params, values):
     """Chassis variant with the sampled values (validated: raises ConfigError for impossible geometry)."""
-    changes: dict = {}
-    for (name, _, _), v in zip(spec_params, values):
-        field, comp = parameter_setter(cfg, name, "<sweep>")
-        if comp is None:
-            cur = getattr(cfg, field)
-            changes[field] = int(round(v)) if isinstance(cur, int) else float(v)
-        else:
-            vec = list(changes.get(field, getattr(cfg, field)))
-            vec[comp] = float(v)
-            changes[field] = tuple(vec)
-    return cfg.replace(**changes)
+    from rcast_jax.chassis.variants import VariantSpace
+    return VariantSpace(cfg, tuple(p[0] for p in spec_params)).config(values)
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
@@ -118,7 +86,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     samples = t.integer("samples", ge=1, le=10_000_000)
     sampling = t.string("sampling", default="sobol", choices=SAMPLINGS)
     seed = t.integer("seed", default=0, ge=0)
-    shard = t.integer("shard_size", default=1024, ge=1, le=1_000_000)
+    shard = t.integer("shard_size", default=None, ge=1, le=1_000_000)
     soils = t.strings("soils", default=(), choices=soil_names())
     scenarios = t.strings("scenarios", choices=SWEEP_SCENARIOS)
     if not scenarios:
@@ -132,7 +100,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         lo, hi = pt.vector(pname, 2)
         if not lo < hi:
             raise ConfigError(src, f"parameters.{pname}", f"= [{lo:g}, {hi:g}] is not an increasing range", "[lo, hi], lo < hi")
-        parameter_setter(base, pname, src)
+        check_range(setter(base, pname, src), lo, hi, src)
         params.append((pname, lo, hi))
     if not params:
         raise ConfigError(src, "parameters", "is empty", "at least one chassis field = [lo, hi]")

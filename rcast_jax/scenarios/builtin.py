@@ -178,6 +178,9 @@ def _step_climb() -> Scenario:
                     params=(Param("mu", 0.7, 0.05, 2.0, "-", "wheel-step friction coefficient"),
                             Param("max_height_over_diameter", 1.5, 0.3, 3.0, "-", "largest step tried / wheel diameter"),
                             Param("heights", 6, 2, 30, "-", "step heights in the grid"),
+                            Param("resolution_over_diameter", 0.02, 0.0, 0.5, "-",
+                                  "bisection after the grid until the climbable height is bracketed this tightly "
+                                  "(wheel diameters; 0: the grid alone)"),
                             Param("rim_speed_m_s", 0.2, 0.01, 2.0, "m/s", "commanded wheel rim speed"),
                             Param("duration_s", 8.0, 0.5, 60.0, "s", "simulated time per step")),
                     needs_soil=False, runner=run)

@@ -65,6 +65,20 @@ def initial_pose(cfg, layout, terrain_height: float, rear_x: float, depth: float
 @functools.lru_cache(maxsize=32)
 def make_kernel(cfg0, settings: DriveSettings):
     """Compile-ready batched kernel for chassis structure ``cfg0``; returns (run(envs), rover, mj_model)."""
+    one, rover0, m = env_rollout(cfg0, settings)
+    return jax.jit(jax.vmap(one)), rover0, m
+
+
+@functools.lru_cache(maxsize=32)
+def env_rollout(cfg0, settings: DriveSettings):
+    """(one(env) -> (metrics, traces), rover, mj_model): the rollout of a single environment, to vmap and jit
+    (:func:`make_kernel`) or to compose inside larger jitted programs (:mod:`rcast_jax.scenarios.arrays`).
+    The model is built eagerly even when first asked for inside a trace (the cache must hold no tracers)."""
+    with jax.ensure_compile_time_eval():
+        return _env_rollout(cfg0, settings)
+
+
+def _env_rollout(cfg0, settings: DriveSettings):
     s = settings
     rover0, m = build_rover(cfg0, s.dt)
     lay = rover0.layout
@@ -133,8 +147,7 @@ def make_kernel(cfg0, settings: DriveSettings):
                "wheel_centres": wheel_states(rover, d).center}
         return out, traces
 
-    run = jax.jit(jax.vmap(one))
-    return run, rover0, m
+    return one, rover0, m
 
 
 def stack_envs(envs: list[Env]) -> Env:
