@@ -80,11 +80,10 @@ def _trace_result(metrics, traces, rover0, m, terrain, cfg, dt, every, flag):
     return ScenarioResult(metrics=metrics, series=series, frames=frames, flag=flag)
 
 
-def _single(cfg, p, batch_fn, terrain, **kw):
-    from rcast_jax.scenarios.rover_runs import DriveSettings
+def _single(cfg, p, batch_fn, terrain, name):
+    from rcast_jax.scenarios.conditions import drive_settings
     every = 20
-    settings = DriveSettings(dt=5e-4, duration=p["duration_s"], average_time=min(1.5, 0.5 * p["duration_s"]),
-                             rim_speed=p.get("rim_speed_m_s", 0.2), record_every=every, **kw)
+    settings = drive_settings(name, p, record_every=every)
     res, traces, rover0, m = batch_fn(settings)
     flag = res["flag_reason"].reshape(-1)[0]
     metrics = {k: float(np.asarray(v).reshape(-1)[0]) for k, v in res.items() if k not in ("flag", "flag_reason")}
@@ -100,7 +99,8 @@ def _flat_drive() -> Scenario:
     def run(cfg, soil, p, progress):
         from rcast_jax import terrain as terrain_lib
         from rcast_jax.scenarios import mobility
-        out = _single(cfg, p, lambda s: mobility.batch_flat_drive([cfg], [soil], settings=s), terrain_lib.flat(0.0))
+        out = _single(cfg, p, lambda s: mobility.batch_flat_drive([cfg], [soil], settings=s), terrain_lib.flat(0.0),
+                      "flat_drive")
         if progress:
             progress(1, 1)
         return out
@@ -116,7 +116,7 @@ def _drawbar_pull() -> Scenario:
         from rcast_jax import terrain as terrain_lib
         from rcast_jax.scenarios import mobility
         out = _single(cfg, p, lambda s: mobility.batch_drawbar_pull([cfg], [soil], slip=p["slip"], settings=s),
-                      terrain_lib.flat(0.0), pull=True)
+                      terrain_lib.flat(0.0), "drawbar_pull")
         if progress:
             progress(1, 1)
         return out
@@ -135,8 +135,8 @@ def _slope_climb() -> Scenario:
         angles = np.linspace(0.0, p["max_angle_deg"], int(p["angles"]))
         res, _, _, _ = mobility.batch_slope_climb([cfg], [soil], angles_deg=angles, rim_speed=p["rim_speed_m_s"],
                                                   duration=p["duration_s"])
-        one = _single(cfg, {**p}, lambda s: mobility.batch_flat_drive(
-            [cfg], [soil], settings=s.__class__(**{**s.__dict__})), terrain_lib.slope(0.0))
+        one = _single(cfg, p, lambda s: mobility.batch_flat_drive([cfg], [soil], settings=s), terrain_lib.slope(0.0),
+                      "slope_climb")
         one.metrics = {"max_slope_deg": float(res["max_slope_deg"].reshape(-1)[0]),
                        "speed_at_max_m_s": float(res["speed_at_max_m_s"].reshape(-1)[0])}
         one.flag = res["flag_reason"].reshape(-1)[0]
@@ -155,18 +155,23 @@ def _slope_climb() -> Scenario:
 @register
 def _step_climb() -> Scenario:
     def run(cfg, soil, p, progress):
+        import jax
+
         from rcast_jax import terrain as terrain_lib
-        from rcast_jax.scenarios import mobility
-        from rcast_jax.scenarios.rover_runs import DriveSettings
-        heights = np.linspace(0.25, p["max_height_over_diameter"], int(p["heights"])) * 2 * cfg.wheel_radius
-        settings = DriveSettings(dt=5e-4, duration=p["duration_s"], rim_speed=p["rim_speed_m_s"], max_torque=60.0)
-        res, _, _, _ = mobility.batch_step_climb([cfg], heights_m=heights, mu=p["mu"], settings=settings)
-        h = float(res["max_step_m"].reshape(-1)[0])
-        show = h if h > 0 else float(heights[0])
-        edge = mobility._front_minus_rear(cfg) + cfg.wheel_radius + 0.05
+        from rcast_jax.chassis.variants import VariantSpace
+        from rcast_jax.scenarios import arrays, mobility
+        from rcast_jax.scenarios.conditions import STEP_FIRST_FRACTION, step_edge
+        # the largest step: grid + bisection on the array path (the sweep's program, a batch of one)
+        plan = arrays.Plan.make(VariantSpace(cfg, ()), "step_climb", p)
+        res = jax.device_get(arrays.stage(plan, np.zeros((1, 0), dtype=np.float64 if jax.config.jax_enable_x64
+                                                         else np.float32)))
+        h = float(res["max_step_m"][0])
+        show = h if h > 0 else float(2 * cfg.wheel_radius * STEP_FIRST_FRACTION)
+        edge = step_edge(mobility._front_minus_rear(cfg), cfg.wheel_radius)
         one = _single(cfg, p, lambda s: mobility.batch_step_climb([cfg], heights_m=[show], mu=p["mu"], settings=s),
-                      terrain_lib.step(show, edge, "+x"), max_torque=60.0)
+                      terrain_lib.step(show, edge, "+x"), "step_climb")
         one.metrics = {"max_step_m": h, "max_step_over_diameter": h / (2 * cfg.wheel_radius),
+                       "reached_cap": float(res["reached_cap"][0]),
                        "mu_needed_quasistatic_at_max_step": mobility.step_climb_mu_needed(cfg, show)}
         if progress:
             progress(1, 1)

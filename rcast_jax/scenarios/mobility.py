@@ -15,14 +15,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from rcast_jax import terrain as terrain_lib
-from rcast_jax.contact import Coulomb, RigidPenalty
 from rcast_jax.contact.soil import SoilContact
+from rcast_jax.scenarios import conditions as cond
+from rcast_jax.scenarios.conditions import SOIL_DAMPING, SOIL_SPEC
 from rcast_jax.scenarios.rover_runs import DriveSettings, Env, flag_names, gravity_vector, initial_pose, make_kernel, \
     run_sharded, stack_envs
-from rcast_jax.terramechanics import ModelSpec, Wheel
-
-SOIL_SPEC = ModelSpec(effects=("grouser_thrust",), quad_order=8)  # order 8: 2e-7 relative quadrature error
-SOIL_DAMPING = 300.0  # [N s/m] sinkage-rate damping per wheel (dissipation of the soil, SCM-like)
+from rcast_jax.terramechanics import Wheel
 
 
 def tread(cfg) -> Wheel:
@@ -55,7 +53,7 @@ def _reshape(x, n_var, n_cond):
 # ------------------------------------------------------------------------------------------- flat drive
 def batch_flat_drive(cfgs, soils, rim_speed=0.2, duration=5.0, settings: DriveSettings | None = None, base=None):
     """Straight drive on flat soft soil at a commanded rim speed: speed, slip, sinkage, motor power."""
-    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4)
+    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=cond.DT)
     flat = terrain_lib.flat(0.0)
 
     def env(cfg, layout, soil):
@@ -76,7 +74,7 @@ def batch_slope_climb(cfgs, soils, angles_deg=(0, 5, 10, 15, 20, 25, 30), rim_sp
                       settings: DriveSettings | None = None, base=None):
     """Largest gradeable slope: drive uphill on each incline (gravity tilted; an infinite slope); a slope
     is climbed when the mean uphill speed over the last 1.5 s is at least 25 % of the rim speed."""
-    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4)
+    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=cond.DT)
     flat = terrain_lib.flat(0.0)
     conds = [(soil, a) for soil in soils for a in angles_deg]
 
@@ -91,11 +89,13 @@ def batch_slope_climb(cfgs, soils, angles_deg=(0, 5, 10, 15, 20, 25, 30), rim_sp
     nv, ns, na = len(cfgs), len(soils), len(angles_deg)
     speed = out["speed_m_s"].reshape(nv, ns, na)
     flag = out["flag"].reshape(nv, ns, na)
-    ok = (speed >= 0.25 * s.rim_speed) & (flag == 0)
+    ok = (speed >= cond.SLOPE_MIN_SPEED * s.rim_speed) & (flag == 0)
     ang = np.asarray(angles_deg, dtype=float)
-    max_slope = np.where(ok.any(-1), np.max(np.where(ok, ang, -np.inf), axis=-1), np.nan)
-    return _finish({"max_slope_deg": max_slope, "speed_at_max_m_s": np.nanmax(np.where(ok, speed, np.nan), -1)
-                    if ok.any() else np.full((nv, ns), np.nan),
+    best = np.argmax(np.where(ok, ang, -np.inf), axis=-1)
+    anyok = ok.any(-1)
+    max_slope = np.where(anyok, ang[best], np.nan)
+    speed_at = np.where(anyok, np.take_along_axis(speed, best[..., None], -1)[..., 0], np.nan)
+    return _finish({"max_slope_deg": max_slope, "speed_at_max_m_s": speed_at,
                     "flag": np.where((flag > 0).all(-1), flag.max(-1), 0)}), traces, rover0, m
 
 
@@ -103,7 +103,7 @@ def batch_slope_climb(cfgs, soils, angles_deg=(0, 5, 10, 15, 20, 25, 30), rim_sp
 def batch_drawbar_pull(cfgs, soils, slip=0.2, rim_speed=0.2, duration=5.0, settings: DriveSettings | None = None, base=None):
     """Full-rover drawbar pull: the chassis is held at v = r omega (1 - s) by a horizontal force; the
     force it takes (positive: the rover pulls) is the drawbar pull at slip s."""
-    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4, pull=True)
+    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=cond.DT, pull=True)
     flat = terrain_lib.flat(0.0)
 
     def env(cfg, layout, soil):
@@ -128,19 +128,18 @@ def batch_step_climb(cfgs, heights_m=None, mu=0.7, rim_speed=0.2, duration=8.0, 
 
     Heights: absolute ``heights_m`` (the same for every variant) or ``fractions`` of each variant's wheel
     diameter (default 0.25 ... 2.0 in 8 steps)."""
-    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=5e-4, max_torque=60.0)
+    s = settings or DriveSettings(rim_speed=rim_speed, duration=duration, dt=cond.DT, max_torque=cond.STEP_MAX_TORQUE)
     if heights_m is not None:
         conds = [("abs", float(h)) for h in heights_m]
     else:
         conds = [("rel", float(f)) for f in (fractions if fractions is not None else np.linspace(0.25, 2.0, 8))]
-    ground = RigidPenalty(stiffness=jnp.asarray(2.0e5), damping=jnp.asarray(1.5e3),
-                          tangential=Coulomb(mu=jnp.asarray(float(mu)), v_smooth=jnp.asarray(0.02)))
+    ground = cond.rigid_ground(float(mu))
 
     def height(cfg, c):
         return c[1] if c[0] == "abs" else c[1] * 2.0 * cfg.wheel_radius
 
     def edge(cfg):
-        return _front_minus_rear(cfg) + cfg.wheel_radius + 0.05
+        return cond.step_edge(_front_minus_rear(cfg), cfg.wheel_radius)
 
     def env(cfg, layout, c):
         q0 = initial_pose(cfg, layout, 0.0, 0.0, depth=0.0)
@@ -154,9 +153,8 @@ def batch_step_climb(cfgs, heights_m=None, mu=0.7, rim_speed=0.2, duration=8.0, 
     edges = np.array([[edge(c)] * nh for c in cfgs])
     hh = np.array([[height(cfg, c) for c in conds] for cfg in cfgs])
     radius = np.array([c.wheel_radius for c in cfgs])[:, None]
-    on_top = (centres[..., 0] > edges[..., None]) & (centres[..., 2] > (hh + 0.5 * radius)[..., None])
     flags = out["flag"].reshape(nv, nh)
-    ok = on_top.all(-1) & (flags == 0)
+    ok = cond.on_top(centres, edges, hh, radius) & (flags == 0)
     hmax = np.where(ok.any(-1), np.max(np.where(ok, hh, -np.inf), axis=-1), 0.0)
     diam = 2 * radius[:, 0]
     return _finish({"max_step_m": hmax, "max_step_over_diameter": hmax / diam,

@@ -151,7 +151,9 @@ def _env_rollout(cfg0, settings: DriveSettings):
 
 
 def stack_envs(envs: list[Env]) -> Env:
-    return jax.tree_util.tree_map(lambda *x: jnp.stack([jnp.asarray(v) for v in x]), *envs)
+    """Stack per-environment pytrees on the host and send each leaf once (the per-variant path; sweeps build
+    their batches from arrays instead, :mod:`rcast_jax.scenarios.arrays`)."""
+    return jax.device_put(jax.tree_util.tree_map(lambda *x: np.stack([np.asarray(v) for v in x]), *envs))
 
 
 def flag_names(codes) -> list:
