@@ -171,12 +171,13 @@ def _nan_flagged(metrics: dict, flag, code) -> dict:
 
 
 def _rollout_batch(plan: Plan, envs: Env):
-    """Rollout metrics of every environment; ``envs`` may carry several leading batch axes."""
+    """Rollout metrics of every environment; ``envs`` may carry several leading batch axes, which are
+    flattened into one (the layout of the per-variant path's kernel) and restored afterwards."""
     one, _, _ = env_rollout(plan.space.base, plan.settings)
-    f = lambda e: one(e)[0]  # noqa: E731
-    for _ in range(envs.slip.ndim):  # slip is a scalar per environment: its rank counts the batch axes
-        f = jax.vmap(f)
-    return f(envs)
+    lead = envs.slip.shape  # slip is a scalar per environment: its shape is the batch shape
+    flat = jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[len(lead):]), envs)
+    out = jax.vmap(lambda e: one(e)[0])(flat)
+    return jax.tree_util.tree_map(lambda x: x.reshape(lead + x.shape[1:]), out)
 
 
 def run_stage(plan: Plan, rows, soils=None) -> dict:
@@ -194,12 +195,44 @@ def run_stage(plan: Plan, rows, soils=None) -> dict:
     return out
 
 
-stage = jax.jit(run_stage, static_argnums=(0,))
+_stage_jit = jax.jit(run_stage, static_argnums=(0,))
+
+
+def stage(plan: Plan, rows, soils=None) -> dict:
+    """:func:`run_stage` dispatched as compiled programs (asynchronously; fetch with ``jax.device_get``).
+    The soil scenarios run as three programs: build the environments, the scenario's rollout kernel (the
+    very program :func:`rcast_jax.scenarios.rover_runs.make_kernel` gives the per-variant path, so both
+    paths round alike), reduce to metrics. The step climb and the tip-over are one program each."""
+    if plan.scenario not in SOIL_SCENARIOS:
+        return _stage_jit(plan, rows, soils)
+    from rcast_jax.scenarios.rover_runs import make_kernel
+    envs, vs = _soil_envs_jit(plan, rows, soils)
+    out, _ = make_kernel(plan.space.base, plan.settings)[0](envs)
+    return _soil_post_jit(plan, out, vs)
+
+
+@functools.partial(jax.jit, static_argnums=(0,))
+def _soil_envs_jit(plan: Plan, rows, soils):
+    vs = build_variants(plan.space, rows)
+    envs = build_envs(plan, rows, soils)
+    return jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[3:]), envs), vs
+
+
+@functools.partial(jax.jit, static_argnums=(0,))
+def _soil_post_jit(plan: Plan, out: dict, vs: Variant) -> dict:
+    n = vs.code.shape[0]
+    r = jax.tree_util.tree_map(lambda x: x.reshape((n, -1, len(plan.conditions())) + x.shape[1:]), out)
+    m = _soil_reduce(plan, r, vs)
+    m["code"], m["mass_kg"] = vs.code, vs.mass
+    return m
 
 
 def _soil_metrics(plan: Plan, rows, soils, vs: Variant) -> dict:
-    envs = build_envs(plan, rows, soils)
-    r = _rollout_batch(plan, envs)  # leaves (N, S, A)
+    return _soil_reduce(plan, _rollout_batch(plan, build_envs(plan, rows, soils)), vs)
+
+
+def _soil_reduce(plan: Plan, r: dict, vs: Variant) -> dict:
+    """Metrics of the soil scenarios from the rollouts ``r`` (leaves (N, S, A))."""
     weight = (vs.mass * vs.gravity)[:, None, None]
     flag = r["flag"]
     if plan.scenario == "flat_drive":
@@ -211,7 +244,7 @@ def _soil_metrics(plan: Plan, rows, soils, vs: Variant) -> dict:
              "sinkage_m": r["sinkage_m"]}
         return _nan_flagged({k: v[:, :, 0] for k, v in m.items()}, flag[:, :, 0], vs.code)
     # slope climb: the largest angle climbed at >= SLOPE_MIN_SPEED x the rim speed, and the speed there
-    ang = jnp.asarray(plan.conditions(), dtype=rows.dtype)
+    ang = jnp.asarray(plan.conditions(), dtype=vs.mass.dtype)
     speed = r["speed_m_s"]
     ok = (speed >= cond.SLOPE_MIN_SPEED * plan.settings.rim_speed) & (flag == 0)
     best = jnp.argmax(jnp.where(ok, ang, -jnp.inf), axis=-1)
