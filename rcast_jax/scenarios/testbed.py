@@ -72,24 +72,43 @@ def spin_rate(v, r, slip):
     return jnp.where(slip >= 0.0, v / (r * jnp.maximum(1.0 - slip, 1e-6)), v * (1.0 + slip) / r)
 
 
+@dataclasses.dataclass(frozen=True)
+class CaseLabels:
+    """Which inputs each case of a batch came from (arrays over the cases, host side)."""
+
+    soil: np.ndarray      # index into the soils
+    wheel: np.ndarray     # index into the wheels
+    load: np.ndarray      # [N]
+    slip: np.ndarray      # [-]
+    trial: np.ndarray     # trial number
+
+    def __len__(self) -> int:
+        return len(self.soil)
+
+
 def make_cases(soils: Sequence[Soil], wheels: Sequence[Wheel], loads, slips, settings: TestbedSettings):
-    """Cartesian product soils x wheels x loads x slips x trials as one batched :class:`Case` plus labels."""
-    rng = np.random.default_rng(settings.seed)
-    labels = []
-    items = []
-    for si, soil in enumerate(soils):
-        for wi, wheel in enumerate(wheels):
-            for load in loads:
-                for slip in slips:
-                    for t in range(settings.trials):
-                        e = rng.standard_normal(3) * settings.variability
-                        s = soil.set(k_phi=soil.k_phi * (1 + e[0]), cohesion=soil.cohesion * (1 + e[1]),
-                                     friction_angle_deg=soil.friction_angle_deg * (1 + e[2]))
-                        items.append(Case(soil=s.replace(name="soil"), wheel=wheel, load=jnp.asarray(float(load)),
-                                          slip=jnp.asarray(float(slip))))
-                        labels.append((si, wi, float(load), float(slip), t))
-    batch = jax.tree_util.tree_map(lambda *xs: jnp.stack([jnp.asarray(x, dtype=float) for x in xs]), *items)
-    return batch, labels
+    """Cartesian product soils x wheels x loads x slips x trials as one batched :class:`Case` plus
+    :class:`CaseLabels`, built as arrays (no Python loop over cases; one transfer per leaf).
+
+    Order: soil, then wheel, load, slip, trial (the last varies fastest). The per-trial soil scatter is
+    ``rng.standard_normal((n_cases, 3)) * variability`` (k_phi, cohesion, friction angle), the same stream
+    as one draw of 3 per case in that order."""
+    loads = np.asarray(loads, dtype=float).reshape(-1)
+    slips = np.asarray(slips, dtype=float).reshape(-1)
+    shape = (len(soils), len(wheels), len(loads), len(slips), settings.trials)
+    idx = [a.reshape(-1) for a in np.meshgrid(*[np.arange(k) for k in shape], indexing="ij")]
+    si, wi, li, pi, ti = idx
+    e = np.random.default_rng(settings.seed).standard_normal((len(si), 3)) * settings.variability
+    host = lambda tree: jax.tree_util.tree_map(lambda *x: np.stack([np.asarray(v, dtype=float) for v in x]), *tree)  # noqa: E731
+    soil_tab = host([sl.replace(name="soil") for sl in soils])
+    wheel_tab = host(list(wheels))
+    soil_b = jax.tree_util.tree_map(lambda x: x[si], soil_tab)
+    soil_b = soil_b.set(k_phi=soil_b.k_phi * (1 + e[:, 0]), cohesion=soil_b.cohesion * (1 + e[:, 1]),
+                        friction_angle_deg=soil_b.friction_angle_deg * (1 + e[:, 2]))
+    batch = Case(soil=soil_b, wheel=jax.tree_util.tree_map(lambda x: x[wi], wheel_tab), load=loads[li], slip=slips[pi])
+    dtype = np.dtype(jnp.asarray(0.0).dtype)
+    batch = jax.device_put(jax.tree_util.tree_map(lambda x: np.asarray(x, dtype=dtype), batch))
+    return batch, CaseLabels(soil=si, wheel=wi, load=loads[li], slip=slips[pi], trial=ti)
 
 
 def run_steady(cases: Case, spec: ModelSpec):
@@ -219,27 +238,24 @@ def run_dynamic(cases: Case, spec: ModelSpec, settings: TestbedSettings,
             "sinkage_m": mean[:, 3], "slip_measured": mean[:, 4]}
 
 
-def to_dataset(results: dict, labels, soil_names: Sequence[str], wheel_ids: Sequence[str], wheels: Sequence[Wheel],
-               mode: str, spec: ModelSpec) -> WheelDataset:
+def to_dataset(results: dict, labels: CaseLabels, soil_names: Sequence[str], wheel_ids: Sequence[str],
+               wheels: Sequence[Wheel], mode: str, spec: ModelSpec) -> WheelDataset:
     """Rows in the standard single-wheel format (plus soil, mode, effects, tread and measured-slip columns)."""
-    cols: dict[str, list] = {k: [] for k in ("wheel_id", "radius_m", "width_m", "grouser_count", "grouser_height_m",
-                                             "vertical_load_N", "slip", "trial", "drawbar_pull_N", "torque_Nm",
-                                             "sinkage_m", "vertical_force_N", "slip_measured", "soil", "mode",
-                                             "effects", "grouser_angle_deg", "rim_profile")}
-    res = {k: np.asarray(v) for k, v in results.items()}
-    for i, (si, wi, load, slip, t) in enumerate(labels):
-        w = wheels[wi]
-        row = dict(wheel_id=wheel_ids[wi], radius_m=float(w.radius), width_m=float(w.width),
-                   grouser_count=float(w.grouser_count), grouser_height_m=float(w.grouser_height),
-                   vertical_load_N=load, slip=slip, trial=t, soil=soil_names[si], mode=mode,
-                   effects="+".join(spec.effects) or "base", grouser_angle_deg=float(w.grouser_angle_deg),
-                   rim_profile=w.rim_profile)
-        for k in ("drawbar_pull_N", "torque_Nm", "sinkage_m", "vertical_force_N", "slip_measured"):
-            row[k] = float(res[k][i])
-        for k, v in row.items():
-            cols[k].append(v)
+    res = {k: np.asarray(v, dtype=float) for k, v in results.items()}
+    wi = labels.wheel
+    tread = lambda attr: np.array([float(getattr(w, attr)) for w in wheels])[wi]  # noqa: E731  (per wheel, not per case)
+    n = len(labels)
+    cols = {"wheel_id": np.asarray(list(wheel_ids), dtype=object)[wi], "radius_m": tread("radius"),
+            "width_m": tread("width"), "grouser_count": tread("grouser_count"),
+            "grouser_height_m": tread("grouser_height"), "vertical_load_N": labels.load, "slip": labels.slip,
+            "trial": labels.trial.astype(int)}
+    for k in ("drawbar_pull_N", "torque_Nm", "sinkage_m", "vertical_force_N", "slip_measured"):
+        cols[k] = res[k]
+    cols.update(soil=np.asarray(list(soil_names), dtype=object)[labels.soil], mode=np.full(n, mode, dtype=object),
+                effects=np.full(n, "+".join(spec.effects) or "base", dtype=object),
+                grouser_angle_deg=tread("grouser_angle_deg"),
+                rim_profile=np.array([w.rim_profile for w in wheels], dtype=object)[wi])
     cols = {k: np.asarray(v) for k, v in cols.items()}
-    cols["trial"] = cols["trial"].astype(int)
     return WheelDataset.from_columns(cols, source=f"rcast testbed ({mode})")
 
 
