@@ -242,3 +242,98 @@ def test_locked_three_bogie_step_descent_matches_quasistatic(tmp_path):
     cfg = load_chassis("three_bogie_locked")
     res = step_descent.run(cfg, step_descent.StepDescentSettings())
     assert np.max(np.abs(res.mu_dynamic - res.mu_quasistatic)) < 0.01
+
+
+FAULT_SWEEP = """
+name = "fault"
+chassis = "rb_val"
+samples = 11
+sampling = "sobol"
+seed = 1
+shard_size = 2
+soils = ["dry_sand", "lunar_soil"]
+scenarios = ["step_climb", "flat_drive", "tipover"]
+[parameters]
+wheel_radius = [0.10, 0.15]
+"bogie_pivot.x" = [0.15, 0.25]
+body_mass = [30.0, 50.0]
+[scenario.step_climb]
+heights = 2
+max_height_over_diameter = 0.6
+resolution_over_diameter = 0.1
+duration_s = 0.5
+[scenario.flat_drive]
+duration_s = 0.2
+"""
+
+
+def test_sweep_killed_at_five_random_points_resumes_to_the_same_rows(tmp_path):
+    """SIGKILL at 5 seeded random pipeline checkpoints (after a dispatch, a fetch, a temporary shard file, a
+    rename), a resume after each: every (variant, soil) row exactly once, values equal to an uninterrupted
+    run's (issue 12, item 4)."""
+    import pyarrow.parquet as pq
+    sw = tmp_path / "fault.toml"
+    sw.write_text(FAULT_SWEEP)
+    env = dict(os.environ, RCAST_PROGRESS="0", JAX_COMPILATION_CACHE_DIR=str(tmp_path / "xla_cache"),
+               JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS="0", JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES="0")
+    cmd = [sys.executable, "-m", "rcast_jax.cli.main", "sweep", str(sw)]
+
+    def run(out, kill_at=None):
+        e = dict(env, **({"RCAST_SWEEP_KILL_AT": str(kill_at)} if kill_at else {}))
+        return subprocess.run(cmd + ["--out", str(out)], env=e, cwd=REPO, capture_output=True, text=True, timeout=900)
+
+    ref = run(tmp_path / "ref")
+    assert ref.returncode == 0, ref.stderr[-2000:]
+    rng = np.random.default_rng(12)
+    out = tmp_path / "killed"
+    kills = 0
+    for k in rng.integers(2, 9, size=5):  # 6 shards x 4 checkpoints; each run counts its own from 1
+        r = run(out, int(k))
+        assert r.returncode == -9, (k, r.returncode, r.stderr[-2000:])  # killed, not finished
+        kills += 1
+        assert not (out / "results.parquet").exists()
+    r = run(out)
+    assert r.returncode == 0, r.stderr[-2000:]
+    a = pq.read_table(tmp_path / "ref" / "results.parquet").to_pydict()
+    b = pq.read_table(out / "results.parquet").to_pydict()
+    keys = list(zip(b["variant_id"], b["soil"]))
+    assert sorted(keys) == sorted((i, s) for i in range(11) for s in ("dry_sand", "lunar_soil"))
+    assert len(set(keys)) == len(keys) and kills == 5
+    assert a.keys() == b.keys()
+    for c in a:
+        x, y = np.asarray(a[c]), np.asarray(b[c])
+        if x.dtype.kind == "f":
+            np.testing.assert_array_equal(x, y, err_msg=c)
+        else:
+            assert list(x) == list(y), c
+
+
+def test_pareto_layers_equal_brute_force_non_dominated_sorting():
+    """The blocked front search against the textbook definition (a row is in layer k if no row of layers
+    >= k dominates it), with ties and NaN; ``min_ranked`` peels only the leading layers."""
+    from rcast_jax.design.ranking import pareto_layers
+
+    def brute(obj):
+        x = np.where(np.isnan(obj), -np.inf, obj)
+        layer = np.full(len(x), -1)
+        rest = list(range(len(x)))
+        k = 0
+        while rest:
+            front = [i for i in rest if not any(np.all(x[j] >= x[i]) and np.any(x[j] > x[i]) for j in rest)]
+            for i in front:
+                layer[i] = k
+            rest = [i for i in rest if i not in front]
+            k += 1
+        return layer
+
+    rng = np.random.default_rng(5)
+    for n, k in ((400, 2), (300, 3), (5000, 3)):
+        x = np.round(rng.random((n, k)) * 6) / 6  # many ties
+        x[rng.random((n, k)) < 0.02] = np.nan
+        got = pareto_layers(x)
+        if n <= 400:
+            np.testing.assert_array_equal(got, brute(x))
+        part = pareto_layers(x, min_ranked=50)
+        last = part.max()
+        assert np.all(part[got < last] == got[got < last]) and np.all(part[got >= last] == last)
+        assert np.sum(part < last) >= 50 or last == got.max()

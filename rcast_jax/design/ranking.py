@@ -29,23 +29,45 @@ def load_results(sweep_dir):
     return {k: np.asarray(v) for k, v in table.items()}, manifest
 
 
-def pareto_layers(obj: np.ndarray) -> np.ndarray:
-    """Layer index (0 = non-dominated) of each row of ``obj`` (all objectives to be maximised; NaN worst)."""
-    x = np.where(np.isnan(obj), -np.inf, obj)
+def _front(x: np.ndarray, block: int = 2048) -> np.ndarray:
+    """Non-dominated mask of the rows of ``x`` (maximised; no NaN). Rows in descending lexicographic order
+    cannot be dominated by a later row, so each block of them is checked against the front found so far and
+    against itself (a dominated row's dominator is dominated by a front row: transitivity)."""
+    n = len(x)
+    order = np.lexsort(tuple(-x[:, j] for j in range(x.shape[1] - 1, -1, -1)))
+    xs = x[order]
+    keep = np.zeros(n, bool)
+    front = xs[:0]
+    for b0 in range(0, n, block):
+        blk = xs[b0:b0 + block]
+        cand = np.concatenate([front, blk])
+        ge = np.all(cand[None, :, :] >= blk[:, None, :], axis=2)
+        gt = np.any(cand[None, :, :] > blk[:, None, :], axis=2)
+        nd = ~np.any(ge & gt, axis=1)
+        keep[b0:b0 + len(blk)] = nd
+        front = np.concatenate([front, blk[nd]])
+    out = np.zeros(n, bool)
+    out[order] = keep
+    return out
+
+
+def pareto_layers(obj: np.ndarray, min_ranked: int | None = None) -> np.ndarray:
+    """Layer index (0 = non-dominated) of each row of ``obj`` (all objectives to be maximised; NaN worst).
+
+    ``min_ranked``: stop peeling layers once at least this many rows have a layer; the rest get the next
+    layer index L (meaning: layer L or worse). Non-dominated sorting after Deb et al. (2002)."""
+    x = np.where(np.isnan(obj), -np.inf, np.asarray(obj, dtype=float))
     n = len(x)
     layer = np.full(n, -1)
     remaining = np.arange(n)
     k = 0
     while len(remaining):
-        sub = x[remaining]
-        dominated = np.zeros(len(sub), bool)
-        for i in range(len(sub)):
-            better_eq = np.all(sub >= sub[i], axis=1)
-            strictly = np.any(sub > sub[i], axis=1)
-            dominated[i] = np.any(better_eq & strictly)
-        front = remaining[~dominated]
-        layer[front] = k
-        remaining = remaining[dominated]
+        if min_ranked is not None and n - len(remaining) >= min_ranked:
+            layer[remaining] = k
+            break
+        f = _front(x[remaining])
+        layer[remaining[f]] = k
+        remaining = remaining[~f]
         k += 1
     return layer
 
@@ -59,18 +81,39 @@ def _spearman(a, b):
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
-def rank_designs(table, objectives):
-    ids = np.unique(table["variant_id"])
+def _group_mean(inv: np.ndarray, n: int, values) -> np.ndarray:
+    """nanmean of ``values`` per group ``inv`` (NaN where a group has no finite value)."""
+    v = np.asarray(values, dtype=float)
+    ok = ~np.isnan(v)
+    cnt = np.bincount(inv, weights=ok, minlength=n)
+    tot = np.bincount(inv, weights=np.where(ok, v, 0.0), minlength=n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(cnt > 0, tot / np.maximum(cnt, 1), np.nan)
+
+
+def rank_designs(table, objectives, min_ranked: int | None = None):
+    """(ids, Pareto layers, objective values) of the designs, best first: objectives averaged over soils,
+    ranked by Pareto layer, then the first objective."""
+    ids, inv = np.unique(table["variant_id"], return_inverse=True)
     cols = []
     for col, sense in objectives:
-        vals = np.array([np.nanmean(np.where(table["variant_id"] == i, table[col].astype(float), np.nan))
-                         if np.any((table["variant_id"] == i) & ~np.isnan(table[col].astype(float))) else np.nan
-                         for i in ids])
+        vals = _group_mean(inv, len(ids), table[col])
         cols.append(vals if sense == "max" else -vals)
     obj = np.stack(cols, axis=1)
-    layer = pareto_layers(obj)
+    layer = pareto_layers(obj, min_ranked)
     order = np.lexsort((-np.nan_to_num(obj[:, 0], nan=-np.inf), layer))
     return ids[order], layer[order], obj[order] * np.array([1 if s == "max" else -1 for _, s in objectives])
+
+
+def _timing(sweep_dir: Path) -> str:
+    p = Path(sweep_dir) / "timing.json"
+    if not p.exists():
+        return ""
+    runs = json.loads(p.read_text())["runs"]
+    wall = sum(r["wall_s"] for r in runs)
+    n = sum(len(r["shards"]) for r in runs)
+    devs = sorted({f"{r['device']} x {r['device_count']}" for r in runs})
+    return f" Simulation wall time {wall:.1f} s over {n} shards in {len(runs)} run(s) on {', '.join(devs)}."
 
 
 def write_report(sweep_dir, out, top: int = 10):
@@ -80,7 +123,9 @@ def write_report(sweep_dir, out, top: int = 10):
     params = [p[0] for p in spec["parameters"]]
     valid = table["valid"].astype(bool)
     t = {k: v[valid] for k, v in table.items()}
-    ids, layer, objv = rank_designs(t, objectives)
+    n_designs = len(np.unique(t["variant_id"]))
+    full = n_designs <= 20000  # every layer for moderate sweeps; the leading layers only beyond
+    ids, layer, objv = rank_designs(t, objectives, None if full else max(top, 20, 1000))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     meta = manifest.get("provenance")
@@ -91,34 +136,55 @@ def write_report(sweep_dir, out, top: int = 10):
     soil_rows, corr_rows = [], []
     if soil_obj and len(soils) > 1:
         col, sense = soil_obj
+        uid, inv_all = np.unique(t["variant_id"], return_inverse=True)
         per = {}
-        for s in soils:
+        for s in soils:  # a handful of soils: a loop over soils, not over designs
             m = t["soil"] == s
-            v = np.array([np.nanmean(t[col][m & (t["variant_id"] == i)].astype(float)) for i in ids])
+            v = _group_mean(inv_all[m], len(uid), np.asarray(t[col])[m].astype(float))
+            v = v[np.searchsorted(uid, ids)]  # in ranked order
             per[s] = v if sense == "max" else -v
         for i, a in enumerate(soils):
             for b in soils[i + 1:]:
                 corr_rows.append([a, b, _spearman(per[a], per[b])])
         for s in soils:
-            best = ids[np.argsort(-np.nan_to_num(per[s], nan=-np.inf))[:5]]
+            best = ids[np.argsort(-np.nan_to_num(per[s], nan=-np.inf), kind="stable")[:5]]
             soil_rows.append([s] + [int(b) for b in best])
         figs.append(_soil_figure(per, soils, col, out / "soils.png", meta))
+    cap_col = "step_climb.reached_cap" if "step_climb.reached_cap" in t else None
     header = ["rank", "variant", "Pareto layer"] + [f"{c} ({s})" for c, s in objectives] + params
+    if cap_col:
+        header.append("step climb at the cap")
     rows = []
-    first = {int(i): np.flatnonzero(t["variant_id"] == i)[0] for i in ids[:max(top, 20)]}
+    uid_all, first_idx = np.unique(t["variant_id"], return_index=True)
     for r, (i, lay, o) in enumerate(zip(ids[:20], layer[:20], objv[:20]), start=1):
-        j = first[int(i)]
-        rows.append([r, int(i), int(lay)] + [float(x) for x in o] + [float(t[p][j]) for p in params])
+        j = first_idx[np.searchsorted(uid_all, i)]
+        lay_txt = int(lay) if full or lay < layer.max() else f">= {int(lay)}"
+        row = [r, int(i), lay_txt] + [float(x) for x in o] + [float(t[p][j]) for p in params]
+        if cap_col:
+            row.append("yes (capability >= the value shown)" if t[cap_col][j] > 0.5 else "no")
+        rows.append(row)
     n_invalid = int((~table["valid"].astype(bool)).sum() / max(len(soils), 1))
-    flags = {c: int(np.sum(table[c].astype(str) != "")) for c in table if c.endswith(".flag")}
+    flags = {c: int(np.sum(np.asarray(table[c]).astype(str) != "")) for c in table if c.endswith(".flag")}
     blocks = [("h1", f"Ranking report: {spec['name']}"),
               ("p", f"{spec['samples']} variants of {spec['chassis']} ({spec['sampling']} sampling, seed {spec['seed']}) "
                     f"x {len(soils)} soils ({', '.join(soils)}) through {', '.join(spec['scenarios'])}. Invalid "
-                    f"geometries: {n_invalid}. Diverged runs per scenario (flagged, excluded): {flags}."),
+                    f"geometries: {n_invalid}. Diverged runs per scenario (flagged, excluded): {flags}."
+                    + _timing(sweep_dir)),
               ("p", "Objectives (averaged over soils): " + ", ".join(f"{c} ({s})" for c, s in objectives)
-               + ". Rank = Pareto layer, then the first objective."),
-              ("h2", "Ranked designs (top 20)"), ("table", (header, rows)),
-              ("h2", "Pareto fronts"), ("img", figs[0])]
+               + ". Rank = Pareto layer, then the first objective."
+               + ("" if full else f" {n_designs} designs: Pareto layers are peeled until at least "
+                  f"{max(top, 20, 1000)} designs are ranked; the rest share the last layer index ('>=').")),
+              ]
+    if cap_col:
+        sc = spec["scenario_params"].get("step_climb", {})
+        inv = np.unique(t["variant_id"], return_inverse=True)[1]
+        n_cap = int(np.sum(_group_mean(inv, n_designs, t[cap_col]) > 0.5))
+        blocks.append(("p", f"Step climb: heights up to {sc.get('max_height_over_diameter', '?')} wheel diameters, "
+                            f"refined by bisection to {sc.get('resolution_over_diameter', 0)} diameters. {n_cap} of "
+                            f"{n_designs} designs climbed the highest step tried (the cap of the range): their "
+                            "capability is at least the value shown, and they tie there."))
+    blocks += [("h2", "Ranked designs (top 20)"), ("table", (header, rows)),
+               ("h2", "Pareto fronts"), ("img", figs[0])]
     if soil_rows:
         blocks += [("h2", f"Ranking across soils ({soil_obj[0]})"),
                    ("table", (["soil", "best", "2nd", "3rd", "4th", "5th"], soil_rows)),
@@ -153,9 +219,13 @@ def _pareto_figure(objv, layer, objectives, path, meta):
     k = len(objectives)
     pairs = [(0, j) for j in range(1, k)] or [(0, 0)]
     fig, axes = plt.subplots(1, len(pairs), figsize=(4.6 * len(pairs), 3.8), squeeze=False)
+    front = layer == 0
+    dom = np.flatnonzero(~front)
+    if len(dom) > 50000:  # plot a seeded sample of the dominated designs (all of the front)
+        dom = np.sort(np.random.default_rng(0).choice(dom, 50000, replace=False))
     for ax, (a, b) in zip(axes[0], pairs):
-        front = layer == 0
-        ax.scatter(objv[~front, b], objv[~front, a], s=8, c="0.7", label="dominated")
+        ax.scatter(objv[dom, b], objv[dom, a], s=4 if len(dom) > 5000 else 8, c="0.7",
+                   label="dominated" + (" (50,000 of them)" if len(dom) == 50000 else ""))
         ax.scatter(objv[front, b], objv[front, a], s=18, c="tab:red", label="Pareto front (layer 0)")
         ax.set_xlabel(objectives[b][0])
         ax.set_ylabel(objectives[a][0])
@@ -170,8 +240,12 @@ def _soil_figure(per, soils, col, path, meta):
     fig, ax = plt.subplots(figsize=(6, 3.8))
     ref = per[soils[0]]
     order = np.argsort(-np.nan_to_num(ref, nan=-np.inf))
+    x = np.arange(len(order))
+    if len(order) > 20000:  # a seeded sample of 20,000 designs, still sorted by the first soil
+        keep = np.sort(np.random.default_rng(0).choice(len(order), 20000, replace=False))
+        x, order = x[keep], order[keep]
     for s in soils:
-        ax.plot(np.arange(len(order)), per[s][order], ".", ms=3, label=s)
+        ax.plot(x, per[s][order], ".", ms=2 if len(order) > 2000 else 3, label=s)
     ax.set_xlabel(f"designs sorted by {soils[0]}")
     ax.set_ylabel(col)
     ax.legend(fontsize=7)
