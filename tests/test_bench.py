@@ -24,6 +24,18 @@ def test_bench_command_writes_json_and_plot(tmp_path):
     assert (out / "bench_throughput.png").stat().st_size > 0
 
 
-def test_c_mujoco_baseline_runs_and_moves_the_rover():
-    r = suites.c_mujoco_baseline(steps=200, processes=1)
-    assert r["processes"] == 1 and r["aggregate_steps_per_s"] > 0 and np.isfinite(r["final_x_m"])
+def test_c_mujoco_baseline_runs_on_the_cpu_while_the_parent_holds_a_device():
+    """The parent holds device memory (as the GPU bench does); the spawned workers run with JAX on the CPU
+    only and drive the rover forward, by less than the commanded rim speed x time (it starts at rest)."""
+    import jax
+    held = jax.device_put(np.ones(1 << 16))  # the parent's device allocation stays alive during the run
+    r = suites.c_mujoco_baseline(steps=400, processes=2)
+    assert held.devices() and r["processes"] == 2 and r["aggregate_steps_per_s"] > 0
+    assert r["worker_jax_backends"] == ["cpu"]
+    dx = r["final_x_m"] - r["start_x_m"]
+    assert 0.0 < dx < 0.2 * 400 * 5e-4, dx
+
+
+def test_sweep_shard_case_counts_its_env_steps():
+    r = suites.sweep_case(n_variants=4, duration=0.005, repeats=1)
+    assert r["env_steps"] == 4 * 4 * 10 and r["env_steps_per_s"] > 0 and r["shard_s"] > 0

@@ -264,28 +264,37 @@ def grad_case(batch=64, steps=1000, dt=5e-4):
 
 
 # ------------------------------------------------------------------------------------------- sweep shard
-def sweep_case(n_variants=10000, soils=("dry_sand", "lete_sand", "lunar_soil", "mars_simulant"), duration=2.0):
-    from rcast_jax.chassis import load_chassis
-    from rcast_jax.scenarios import mobility
-    from rcast_jax.scenarios.rover_runs import DriveSettings
-    from rcast_jax.terramechanics import load_soil
-    cfg = load_chassis("rb_val")
-    rng = np.random.default_rng(0)
-    cfgs = [cfg.replace(wheel_radius=float(rng.uniform(0.1, 0.15)), body_mass=float(rng.uniform(30, 50)))
-            for _ in range(n_variants)]
-    sl = [load_soil(n) for n in soils]
-    s = DriveSettings(dt=5e-4, duration=duration, average_time=0.5)
-    t0 = time.perf_counter()
-    res = mobility.batch_flat_drive(cfgs, sl, settings=s, base=cfg)[0]
-    first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    res = mobility.batch_flat_drive(cfgs, sl, settings=s, base=cfg)[0]
-    wall = time.perf_counter() - t0
-    steps = int(round(duration / 5e-4))
-    envs = n_variants * len(soils)
-    return {"variants": n_variants, "soils": len(soils), "envs": envs, "steps": steps, "first_call_s": first,
-            "shard_s": wall, "env_steps_per_s": envs * steps / wall,
-            "flagged": int(np.sum(np.asarray(res["flag"]) > 0))}
+def sweep_case(n_variants=10000, soils=("dry_sand", "lete_sand", "lunar_soil", "mars_simulant"), duration=2.0,
+               repeats=2):
+    """A whole sweep shard end to end: rb_example's parameter space, ``n_variants`` variants x 4 soils flat
+    drive in one shard, through ``rcast_jax.design.sweep.run_sweep`` (sampling, the shard's transfer, the
+    array-built environments, the rollouts, the metrics, the fetch, the columns, the Parquet write). The
+    first run compiles; the later runs (fresh output directories) are timed as env-steps/s, to set beside
+    the kernel's figure of the rover case at the same batch."""
+    import dataclasses
+    import tempfile
+    from pathlib import Path
+
+    from rcast_jax.design import sweep
+    from rcast_jax.design.sweepfile import load_sweep
+    repo = Path(__file__).resolve().parents[2]
+    spec = load_sweep(repo / "sweeps" / "rb_example.toml")
+    spec = dataclasses.replace(spec, name="bench_shard", samples=n_variants, shard_size=n_variants, soils=tuple(soils),
+                               scenarios=("flat_drive",),
+                               scenario_params={"flat_drive": dict(spec.scenario_params["flat_drive"],
+                                                                   duration_s=duration)})
+    walls = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeats + 1):
+            t0 = time.perf_counter()
+            summary = sweep.run_sweep(spec, Path(tmp) / f"run{k}")
+            walls.append(time.perf_counter() - t0)
+    steps = summary["env_steps"]
+    wall = float(np.median(walls[1:]))
+    return {"variants": n_variants, "soils": len(soils), "envs": n_variants * len(soils),
+            "steps": int(round(duration / 5e-4)), "env_steps": steps, "first_run_s": walls[0], "shard_s": wall,
+            "spread_s": float(np.max(walls[1:]) - np.min(walls[1:])), "env_steps_per_s": steps / wall,
+            "what": "sample + transfer + build + run + fetch + columns + Parquet write, one shard"}
 
 
 # ------------------------------------------------------------------------------------------- CPU baselines
@@ -327,21 +336,37 @@ def _c_mujoco_worker(args):
         t = k * m.opt.timestep
         d.ctrl[:] = np.clip(200.0 * (theta0 + omega * t - d.qpos[wq]) + 20.0 * (omega - d.qvel[wd]), -40, 40)
         mujoco.mj_step2(m, d)
-    return steps / (time.perf_counter() - t0), float(d.qpos[0])
+    rate = steps / (time.perf_counter() - t0)
+    return rate, float(d.qpos[0]), float(initial_pose(cfg, lay, 0.0, 0.0)[0]), jax.default_backend()
+
+
+# The baseline workers must never touch an accelerator: the parent may hold the whole device (JAX
+# preallocates most of a GPU's memory), and a worker asking CUDA for memory then fails or hangs.
+_CPU_ONLY_ENV = {"JAX_PLATFORMS": "cpu", "CUDA_VISIBLE_DEVICES": "", "XLA_PYTHON_CLIENT_PREALLOCATE": "false"}
 
 
 def c_mujoco_baseline(steps=3000, processes=None):
-    """C MuJoCo (mj_step1 / mj_step2) with the wheel-soil forces in numpy, one process per CPU core."""
+    """C MuJoCo (mj_step1 / mj_step2) with the wheel-soil forces in numpy, one process per CPU core. The
+    workers are spawned with JAX on the CPU only (their jax is used for nothing but loading configs)."""
     n = processes or os.cpu_count() or 1
     ctx = mp.get_context("spawn")
-    t0 = time.perf_counter()
-    with ctx.Pool(n) as pool:
-        res = pool.map(_c_mujoco_worker, [(steps, i) for i in range(n)])
-    wall = time.perf_counter() - t0
+    saved = {k: os.environ.get(k) for k in _CPU_ONLY_ENV}
+    os.environ.update(_CPU_ONLY_ENV)  # inherited by the spawned workers at start
+    try:
+        t0 = time.perf_counter()
+        with ctx.Pool(n) as pool:
+            res = pool.map(_c_mujoco_worker, [(steps, i) for i in range(n)])
+        wall = time.perf_counter() - t0
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
     per = [r[0] for r in res]
     return {"processes": n, "steps_per_process": steps, "steps_per_s_per_process_median": float(np.median(per)),
             "aggregate_steps_per_s": float(np.sum(per)), "wall_s_including_startup": wall,
-            "final_x_m": res[0][1]}
+            "final_x_m": res[0][1], "start_x_m": res[0][2], "worker_jax_backends": sorted({r[3] for r in res})}
 
 
 del math

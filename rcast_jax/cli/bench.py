@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -77,13 +78,19 @@ def run(args: argparse.Namespace) -> int:
     if "sweep" in suites_on:
         log(f"sweep: {args.sweep_variants} variants x 4 soils flat-drive shard")
         res["sweep_shard"] = suites.sweep_case(args.sweep_variants)
+        kernel = [r for r in res.get("rover") or [] if r.get("env_steps_per_s")]
+        if kernel:  # the kernel's figure at the batch nearest to the shard's
+            near = min(kernel, key=lambda r: abs(math.log(r["batch"] / res["sweep_shard"]["envs"])))
+            res["sweep_shard"]["kernel_env_steps_per_s"] = near["env_steps_per_s"]
+            res["sweep_shard"]["kernel_batch"] = near["batch"]
+            res["sweep_shard"]["end_to_end_over_kernel"] = res["sweep_shard"]["env_steps_per_s"] / near["env_steps_per_s"]
         save()
     if "baselines" in suites_on:
         log("baselines: C MuJoCo + numpy forces on every core")
         res["c_mujoco_numpy"] = suites.c_mujoco_baseline(args.baseline_steps)
         save()
         log("baselines: MJX on the CPU (subprocess, JAX_PLATFORMS=cpu)")
-        env = dict(os.environ, JAX_PLATFORMS="cpu")
+        env = dict(os.environ, JAX_PLATFORMS="cpu", CUDA_VISIBLE_DEVICES="", XLA_PYTHON_CLIENT_PREALLOCATE="false")
         code = (f"import json; from rcast_jax.bench import suites; "
                 f"print('RESULT', json.dumps(suites.rover_case({[int(b) for b in args.cpu_batch.split(',')]}, "
                 f"steps={args.steps})))")

@@ -37,18 +37,21 @@ def _directions(dim: int) -> np.ndarray:
 
 
 def sobol(n: int, dim: int) -> np.ndarray:
-    """First ``n`` points (after the origin) of the ``dim``-dimensional Sobol sequence."""
+    """First ``n`` points (after the origin) of the ``dim``-dimensional Sobol sequence.
+
+    Point k (k = 1 .. n) is the XOR of the direction numbers selected by the bits of its Gray code
+    g(k) = k ^ (k >> 1), which is what the one-at-a-time Gray-code recursion produces; here as array code
+    (one pass per bit, no loop over points)."""
     if dim > MAX_SOBOL_DIM:
         raise ValueError(f"Sobol sampling supports up to {MAX_SOBOL_DIM} parameters")
     v = _directions(dim)
-    x = np.zeros(dim, dtype=np.uint64)
-    out = np.empty((n, dim))
-    scale = 1.0 / float(1 << _BITS)
-    for k in range(1, n + 1):
-        j = ((~(k - 1)) & k).bit_length() - 1  # index of the rightmost zero bit of k - 1 (Gray code)
-        x ^= v[:, j]
-        out[k - 1] = x.astype(np.float64) * scale
-    return out
+    k = np.arange(1, n + 1, dtype=np.uint64)
+    gray = k ^ (k >> np.uint64(1))
+    x = np.zeros((n, dim), dtype=np.uint64)
+    for j in range(max(int(n).bit_length(), 1)):
+        bit = ((gray >> np.uint64(j)) & np.uint64(1)).astype(bool)
+        x[bit] ^= v[:, j]
+    return x.astype(np.float64) * (1.0 / float(1 << _BITS))
 
 
 def latin_hypercube(n: int, dim: int, rng: np.random.Generator) -> np.ndarray:

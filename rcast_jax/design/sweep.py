@@ -153,18 +153,14 @@ def _shard_path(out: Path, i: int) -> Path:
 
 
 def run_sweep(spec: SweepSpec, out: Path, progress=None, max_shards: int | None = None, process_index: int = 0,
-              process_count: int = 1, log=None) -> dict:
+              process_count: int = 1, log=None, shard_size: int | None = None) -> dict:
     """Run (or resume) a sweep; returns a summary. ``max_shards`` stops early (tests of resumption);
-    ``progress(done, total)`` counts simulated env-steps; ``log`` gets one line per shard."""
-    import jax
-
-    from rcast_jax.scenarios.arrays import soil_table
-    from rcast_jax.terramechanics import load_soil
-
+    ``progress(done, total)`` counts simulated env-steps; ``log`` gets one line per shard. Without a shard
+    size in the file or ``shard_size``, it is chosen from the device (halved once per out-of-memory error
+    before the first shard is written)."""
     out = Path(out)
     (out / "shards").mkdir(parents=True, exist_ok=True)
     space, plans = plans_for(spec)
-    n_soils = len(spec.soils)
     man_path = out / "manifest.json"
     if man_path.exists():
         old = json.loads(man_path.read_text())
@@ -173,8 +169,29 @@ def run_sweep(spec: SweepSpec, out: Path, progress=None, max_shards: int | None 
                               f"{spec.config_hash()}); use a new --out directory", "an empty or matching directory")
         shard_size = int(old["shard_size"])  # a resumed sweep keeps its shard boundaries
     else:
-        shard_size = spec.shard_size or auto_shard_size(plans, n_soils, spec.samples)
+        shard_size = spec.shard_size or shard_size or auto_shard_size(plans, len(spec.soils), spec.samples)
         _write_json(man_path, manifest_for(spec, math.ceil(spec.samples / shard_size), shard_size))
+    try:
+        return _run(spec, out, space, plans, shard_size, progress, max_shards, process_index, process_count, log)
+    except Exception as exc:  # noqa: BLE001 - only an out-of-memory before any shard is handled here
+        auto_first = (spec.shard_size is None and shard_size > 1 and process_count == 1
+                      and not any((out / "shards").glob("shard_*.parquet")))
+        if not (auto_first and "RESOURCE_EXHAUSTED" in str(exc)):
+            raise
+        if log is not None:
+            log(f"out of device memory at shard size {shard_size}; trying {shard_size // 2}")
+        man_path.unlink()
+        return run_sweep(spec, out, progress, max_shards, process_index, process_count, log,
+                         shard_size=shard_size // 2)
+
+
+def _run(spec, out, space, plans, shard_size, progress, max_shards, process_index, process_count, log) -> dict:
+    import jax
+
+    from rcast_jax.scenarios.arrays import soil_table
+    from rcast_jax.terramechanics import load_soil
+
+    n_soils = len(spec.soils)
     n_shards = math.ceil(spec.samples / shard_size)
     soils = soil_table([load_soil(n) for n in spec.soils]) if spec.soils else None
     values = physical_samples(spec)
