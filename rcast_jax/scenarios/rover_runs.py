@@ -24,7 +24,7 @@ import numpy as np
 from rcast_jax.chassis import build_rover, families, with_params
 from rcast_jax.core.pytree import pytree_dataclass
 from rcast_jax.sim.control import actuator_controls
-from rcast_jax.sim.step import initial_data, step, wheel_states
+from rcast_jax.sim.step import initial_data, step
 
 FLAGS = {0: None, 1: "non-finite state (NaN)", 2: "runaway penetration (sinkage > 0.8 wheel radius)",
          3: "flipped over (chassis tilted more than 60 deg)"}
@@ -94,14 +94,20 @@ def _env_rollout(cfg0, settings: DriveSettings):
         rover = rover.replace(mx=rover.mx.tree_replace({"opt.gravity": env.gravity}))
         r = rover.wheel_radius
         omega = s.rim_speed / r
-        d = initial_data(rover, env.q0)
+        d0 = initial_data(rover, env.q0)
         theta0 = env.q0[wq]
         v_set = s.rim_speed * (1.0 - env.slip)
+        wb = jnp.asarray(lay.wheel_body)
 
+        # The scan carries the state alone (qpos, qvel) plus what the metrics read from the last step (wheel
+        # centres, and body positions for traces): with contacts, constraints and actuator dynamics off and
+        # the step split (sim.step), every other mjx.Data field is recomputed from qpos and qvel each step,
+        # so the full Data need not travel through the loop (nor be copied by the freeze of a failed env).
         def body(carry, k):
-            d, acc, flag, up_min = carry
+            q_all, v_all, centre, xpos, acc, flag, up_min = carry
+            d = d0.replace(qpos=q_all, qvel=v_all)
             t = k * s.dt
-            q, v = d.qpos[wq], d.qvel[wd]
+            q, v = q_all[wq], v_all[wd]
             tau = s.servo_kp * (theta0 + omega * t - q) + s.servo_kd * (omega - v)
             tau = jnp.clip(tau, -s.max_torque, s.max_torque)
             ctrl = actuator_controls(rover, d, tau, env.q0, kp_hold, kd_hold)
@@ -109,8 +115,8 @@ def _env_rollout(cfg0, settings: DriveSettings):
             f_pull = jnp.zeros(())
             if s.pull:
                 x_set = env.q0[0] + v_set * t
-                f_pull = s.pull_kp * (x_set - d.qpos[0]) + s.pull_kd * (v_set - d.qvel[0])
-                extra = jnp.zeros(lay.nv, dtype=d.qpos.dtype).at[0].set(f_pull)
+                f_pull = s.pull_kp * (x_set - q_all[0]) + s.pull_kd * (v_set - v_all[0])
+                extra = jnp.zeros(lay.nv, dtype=q_all.dtype).at[0].set(f_pull)
             d_new, out = step(rover, d, env.terrain, env.ground, ctrl, extra)
             w = out.wheel
             zaxis = d_new.xmat[lay.chassis_body][:, 2]
@@ -119,19 +125,23 @@ def _env_rollout(cfg0, settings: DriveSettings):
             flip = zaxis[2] < 0.5
             code = jnp.where(nan, 1, jnp.where(deep, 2, jnp.where(flip, 3, 0)))
             flag = jnp.where(flag > 0, flag, code)
-            d_new = jax.tree_util.tree_map(lambda a, b: jnp.where(flag > 0, a, b), d, d_new)  # freeze a failed env
+            keep = lambda a, b: jnp.where(flag > 0, a, b)  # noqa: E731  (freeze a failed env)
+            new = (keep(q_all, d_new.qpos), keep(v_all, d_new.qvel), keep(centre, d_new.xpos[wb]),
+                   keep(xpos, d_new.xpos) if rec else xpos)
             power = jnp.sum(jnp.abs(tau * v))
-            vals = jnp.stack([d.qvel[0], jnp.mean(w.slip), jnp.mean(w.depth), power, -f_pull, jnp.ones(())])
+            vals = jnp.stack([v_all[0], jnp.mean(w.slip), jnp.mean(w.depth), power, -f_pull, jnp.ones(())])
             inside = k >= n_steps - n_avg
             acc = acc + jnp.where(inside & (flag == 0), vals, 0.0)
             trace = None
             if rec:
-                trace = {"x": d.qpos[0], "z": d.qpos[2], "pitch": 2.0 * jnp.arctan2(d.qpos[5], d.qpos[3]),
+                trace = {"x": q_all[0], "z": q_all[2], "pitch": 2.0 * jnp.arctan2(q_all[5], q_all[3]),
                          "wheel_load_N": w.normal, "sinkage_m": w.depth, "slip": w.slip, "torque_Nm": tau,
-                         "pull_N": -f_pull, "xpos": d.xpos}
-            return (d_new, acc, flag, jnp.minimum(up_min, zaxis[2])), trace
+                         "pull_N": -f_pull, "xpos": xpos}
+            return new + (acc, flag, jnp.minimum(up_min, zaxis[2])), trace
 
-        carry = (d, jnp.zeros(6, dtype=d.qpos.dtype), jnp.asarray(0), jnp.asarray(1.0, dtype=d.qpos.dtype))
+        dt_ = d0.qpos.dtype
+        carry = (d0.qpos, d0.qvel, d0.xpos[wb], d0.xpos if rec else jnp.zeros((), dt_), jnp.zeros(6, dtype=dt_),
+                 jnp.asarray(0), jnp.asarray(1.0, dtype=dt_))
         if rec:
             def outer(c, k0):
                 c, tr = jax.lax.scan(body, c, k0 + jnp.arange(rec))
@@ -139,12 +149,11 @@ def _env_rollout(cfg0, settings: DriveSettings):
             carry, traces = jax.lax.scan(outer, carry, jnp.arange(0, n_steps, rec))
         else:
             carry, traces = jax.lax.scan(body, carry, jnp.arange(n_steps))
-        d, acc, flag, up_min = carry
+        q_fin, _, centre, _, acc, flag, up_min = carry
         mean = acc[:5] / jnp.maximum(acc[5], 1.0)
         out = {"speed_m_s": mean[0], "slip": mean[1], "sinkage_m": mean[2], "power_W": mean[3],
-               "drawbar_pull_N": mean[4], "flag": flag, "final_x_m": d.qpos[0], "final_z_m": d.qpos[2],
-               "rear_x_m": jnp.mean(wheel_states(rover, d).center[:, 0]), "up_min": up_min,
-               "wheel_centres": wheel_states(rover, d).center}
+               "drawbar_pull_N": mean[4], "flag": flag, "final_x_m": q_fin[0], "final_z_m": q_fin[2],
+               "rear_x_m": jnp.mean(centre[:, 0]), "up_min": up_min, "wheel_centres": centre}
         return out, traces
 
     return one, rover0, m
