@@ -337,3 +337,40 @@ def test_pareto_layers_equal_brute_force_non_dominated_sorting():
         last = part.max()
         assert np.all(part[got < last] == got[got < last]) and np.all(part[got >= last] == last)
         assert np.sum(part < last) >= 50 or last == got.max()
+
+
+def test_distributed_sweep_with_two_cpu_processes_equals_one_process(tmp_path):
+    """The multi-host path run for real on this machine (issue 17): two processes joined by
+    jax.distributed (coordinator on the loopback, explicit process ids) take shards k, k + 2, ...; every row
+    appears exactly once and the values equal a single-process run's."""
+    import socket
+    import pyarrow.parquet as pq
+    sw = tmp_path / "d.toml"
+    sw.write_text(SWEEP.replace("samples = 6", "samples = 9").replace("shard_size = 2", "shard_size = 2"))
+    env = dict(os.environ, RCAST_PROGRESS="0", JAX_PLATFORMS="cpu")
+    with socket.socket() as s_:
+        s_.bind(("127.0.0.1", 0))
+        port = s_.getsockname()[1]
+    cmd = [sys.executable, "-m", "rcast_jax.cli.main", "sweep", str(sw)]
+    procs = [subprocess.Popen(cmd + ["--out", str(tmp_path / "multi"), "--distributed", "--coordinator",
+                                     f"127.0.0.1:{port}", "--num-processes", "2", "--process-id", str(k)],
+                              env=env, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for k in (0, 1)]
+    outs = [p.communicate(timeout=900) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1][-1500:] for o in outs]
+    r = subprocess.run(cmd + ["--out", str(tmp_path / "single")], env=env, cwd=REPO, capture_output=True, text=True,
+                       timeout=900)
+    assert r.returncode == 0, r.stderr[-1500:]
+    a = pq.read_table(tmp_path / "single" / "results.parquet").to_pydict()
+    b = pq.read_table(tmp_path / "multi" / "results.parquet").to_pydict()
+    keys = list(zip(b["variant_id"], b["soil"]))
+    assert sorted(keys) == [(i, "dry_sand") for i in range(9)] and len(set(keys)) == len(keys)
+    for c in a:
+        if np.asarray(a[c]).dtype.kind == "f":
+            np.testing.assert_array_equal(np.asarray(a[c]), np.asarray(b[c]), err_msg=c)
+        else:
+            assert list(a[c]) == list(b[c]), c
+    timing = sorted(p.name for p in (tmp_path / "multi").glob("timing*.json"))
+    assert timing == ["timing_process0.json", "timing_process1.json"]
+    ran = [len(json.loads((tmp_path / "multi" / t).read_text())["runs"][0]["shards"]) for t in timing]
+    assert ran == [3, 2]  # shards 0, 2, 4 and 1, 3

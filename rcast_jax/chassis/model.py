@@ -15,7 +15,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 import mujoco
-from rcast_jax.core.mjx_import import mjx
+from rcast_jax.core.mjx_import import put_model
 
 from rcast_jax.chassis import families
 from rcast_jax.chassis.spec import to_mjcf
@@ -127,7 +127,7 @@ def _layout(cfg, m: mujoco.MjModel) -> Layout:
 def build_rover(cfg, timestep: float = DEFAULT_TIMESTEP) -> tuple[Rover, mujoco.MjModel]:
     """Compile ``cfg``; returns the :class:`Rover` (mjx) and the C ``MjModel`` it came from."""
     m = mj_model(cfg, timestep)
-    mx = mjx.put_model(m)
+    mx = put_model(m)
     layout = _layout(cfg, m)
     p = cfg.params()
     rover = Rover(mx=mx, wheel_radius=jnp.full(layout.n_wheels, p.wheel_radius),

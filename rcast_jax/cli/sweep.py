@@ -14,8 +14,11 @@ def register(sub) -> None:
     p.add_argument("--out", required=True)
     p.add_argument("--max-shards", type=int, default=None, help="stop after this many shards (resume later)")
     p.add_argument("--distributed", action="store_true",
-                   help="multi-host: call jax.distributed.initialize() (Slurm and other launchers are detected) "
-                        "and take every process_count-th shard")
+                   help="multi-host: call jax.distributed.initialize() (Slurm and other launchers are detected, or "
+                        "give --coordinator, --num-processes, --process-id) and take every process_count-th shard")
+    p.add_argument("--coordinator", default=None, help="with --distributed: HOST:PORT of process 0's coordinator")
+    p.add_argument("--num-processes", type=int, default=None, help="with --distributed: number of processes")
+    p.add_argument("--process-id", type=int, default=None, help="with --distributed: this process's id (0 ...)")
     p.set_defaults(func=run_sweep)
     r = sub.add_parser("rank", help="ranking report (HTML + Markdown) of a finished sweep")
     r.add_argument("sweep_dir")
@@ -33,8 +36,13 @@ def run_sweep(args: argparse.Namespace) -> int:
     spec = load_sweep(args.sweep_file)  # every check happens here, before any compute
     index, count = 0, 1
     if args.distributed:
-        jax.distributed.initialize()
+        explicit = {k: v for k, v in (("coordinator_address", args.coordinator), ("num_processes", args.num_processes),
+                                      ("process_id", args.process_id)) if v is not None}
+        jax.distributed.initialize(**explicit)
         index, count = jax.process_index(), jax.process_count()
+        # every array of this process lives on its own devices (mjx.put_model, for one, would otherwise put
+        # the model on jax.devices()[0], process 0's device)
+        jax.config.update("jax_default_device", jax.local_devices()[0])
     out = out_dir(args.out)
     t0 = time.time()
     print(f"sweep {spec.name}: {spec.samples} variants x {max(len(spec.soils), 1)} soils, scenarios "

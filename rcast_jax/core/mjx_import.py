@@ -8,4 +8,17 @@ import io
 with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx  # noqa: E402
 
-__all__ = ["mjx"]
+__all__ = ["make_data", "mjx", "put_model"]
+
+
+def put_model(m):
+    """``mjx.put_model`` on this process's first device (MJX's default, ``jax.devices()[0]``, belongs to
+    process 0 when several processes share a run: ``rcast sweep --distributed``)."""
+    import jax
+    return mjx.put_model(m, device=jax.local_devices()[0])
+
+
+def make_data(mx):
+    """``mjx.make_data`` on this process's first device (see :func:`put_model`)."""
+    import jax
+    return mjx.make_data(mx, device=jax.local_devices()[0])

@@ -106,10 +106,10 @@ def rank_designs(table, objectives, min_ranked: int | None = None):
 
 
 def _timing(sweep_dir: Path) -> str:
-    p = Path(sweep_dir) / "timing.json"
-    if not p.exists():
+    files = sorted(Path(sweep_dir).glob("timing*.json"))
+    if not files:
         return ""
-    runs = json.loads(p.read_text())["runs"]
+    runs = [r for f in files for r in json.loads(f.read_text())["runs"]]
     wall = sum(r["wall_s"] for r in runs)
     n = sum(len(r["shards"]) for r in runs)
     devs = sorted({f"{r['device']} x {r['device_count']}" for r in runs})

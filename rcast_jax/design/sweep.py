@@ -5,7 +5,8 @@ Layout of an output directory::
 
     manifest.json          sweep spec, config hash, seed, package versions, device, shard size and count
     shards/shard_00000.parquet ...   one file per shard, written atomically (temporary name, then rename)
-    timing.json            wall time of every shard this directory has seen (appended per run)
+    timing.json            wall time of every shard this directory has seen (appended per run; one
+                           timing_process<k>.json per process of a multi-process run)
     results.parquet        all rows (rebuilt from the shards at the end)
 
 Rows: one per (variant, soil) with the sampled parameters, total mass, validity (variants whose geometry
@@ -236,8 +237,9 @@ def _run(spec, out, space, plans, shard_size, progress, max_shards, process_inde
             pending = launched
     finally:
         writer.close()
-        if timings:
-            _append_timing(out / "timing.json", timings, shard_size, time.time() - t0)
+        if timings:  # one timing file per process (no two processes rewrite the same file)
+            name = "timing.json" if process_count == 1 else f"timing_process{process_index}.json"
+            _append_timing(out / name, timings, shard_size, time.time() - t0, process_index, process_count)
     complete = all(_shard_path(out, i).exists() for i in range(n_shards))
     if complete:  # any process that sees the last shard written assembles (atomic: identical content)
         assemble(out, n_shards, spec)
@@ -315,9 +317,11 @@ def _write_json(path: Path, obj) -> None:
     os.replace(tmp, path)
 
 
-def _append_timing(path: Path, shards: list, shard_size: int, wall: float) -> None:
+def _append_timing(path: Path, shards: list, shard_size: int, wall: float, process_index: int = 0,
+                   process_count: int = 1) -> None:
     import jax
     old = json.loads(path.read_text()) if path.exists() else {"runs": []}
     old["runs"].append({"shard_size": shard_size, "wall_s": wall, "shards": shards,
-                        "device": str(jax.devices()[0].device_kind), "device_count": jax.device_count()})
+                        "device": str(jax.local_devices()[0].device_kind), "device_count": jax.local_device_count(),
+                        "process_index": process_index, "process_count": process_count})
     _write_json(path, old)

@@ -28,7 +28,7 @@ import numpy as np
 from rcast_jax.chassis.model import build_rover, with_params
 from rcast_jax.chassis.variants import VariantSpace
 from rcast_jax.contact.soil import SoilContact
-from rcast_jax.core.mjx_import import mjx
+from rcast_jax.core.mjx_import import make_data, mjx
 from rcast_jax.core.pytree import pytree_dataclass
 from rcast_jax.scenarios import conditions as cond
 from rcast_jax.scenarios.rover_runs import FLAGS, Env, env_rollout
@@ -304,7 +304,7 @@ def _tipover(plan: Plan, vs: Variant) -> dict:
 
     def one(v: Variant):
         rover = with_params(rover0, plan.space.base, v.params)
-        d = mjx.make_data(rover.mx).replace(qpos=v.q0)
+        d = make_data(rover.mx).replace(qpos=v.q0)
         d = mjx.kinematics(rover.mx, d)
         mass = rover.mx.body_mass
         com = jnp.sum(mass[:, None] * d.xipos, axis=0) / jnp.sum(mass)

@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from rcast_jax.core.mjx_import import mjx
+from rcast_jax.core.mjx_import import put_model
 
 from rcast_jax import terrain as terrain_lib
 from rcast_jax.chassis.model import Layout, Rover
@@ -156,7 +156,7 @@ def rig(dt: float) -> tuple[Rover, mujoco.MjModel]:
                     wheel_qpos=(int(m.jnt_qposadr[jid("spin_test")]),), wheel_actuator=(1,), diff_dofs=(),
                     diff_qpos=(), suspension_dofs=(), suspension_qpos=(), suspension_names=(),
                     chassis_body=names.index("carriage_x"), nq=m.nq, nv=m.nv, nu=m.nu, nbody=m.nbody)
-    rover = Rover(mx=mjx.put_model(m), wheel_radius=jnp.ones(1), wheel_width=jnp.ones(1),
+    rover = Rover(mx=put_model(m), wheel_radius=jnp.ones(1), wheel_width=jnp.ones(1),
                   diff_stiffness=jnp.asarray(0.0), diff_damping=jnp.asarray(0.0), layout=layout)
     return rover, m
 

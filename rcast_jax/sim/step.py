@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from rcast_jax.core.mjx_import import mjx
+from rcast_jax.core.mjx_import import make_data, mjx
 
 from rcast_jax.chassis.model import Rover
 from rcast_jax.contact.base import WheelForce, WheelState
@@ -28,7 +28,7 @@ class StepOutput:
 
 def initial_data(rover: Rover, qpos, qvel=None) -> mjx.Data:
     """mjx.Data at ``qpos`` (and ``qvel``), kinematics not yet computed."""
-    d = mjx.make_data(rover.mx)
+    d = make_data(rover.mx)
     d = d.replace(qpos=jnp.asarray(qpos, dtype=d.qpos.dtype))
     if qvel is not None:
         d = d.replace(qvel=jnp.asarray(qvel, dtype=d.qvel.dtype))
