@@ -19,6 +19,8 @@ print("rows", len(t["variant_id"]), "valid", int(np.sum(t["valid"])))
 for c in ("step_climb.max_step_over_diameter", "step_climb.reached_cap", "flat_drive.speed_m_s"):
     x = np.asarray(t[c], float); print(c, "nan", int(np.isnan(x).sum()), "mean", np.nanmean(x), "max", np.nanmax(x))
 PY
+tar czf $OUT/call1.tgz -C $O .
+[ "$1" = "sweep-only" ] && exit 0
 # 2. bench (kernel batches, testbed to 262144, a whole shard end to end, CPU baselines with the GPU held)
 left=$(( 560 - ($(date +%s) - T0) ))
 timeout $left bash -c "python3 -c 'import sys; from rcast_jax.cli.main import main; sys.exit(main())' bench \
