@@ -24,15 +24,30 @@ def load_results(sweep_dir):
         from rcast_jax.core.errors import ConfigError
         raise ConfigError(d, None, "has no results.parquet (the sweep is not complete; run it again to resume)",
                           "a finished sweep directory")
-    table = pq.read_table(path).to_pydict()
+    table = pq.read_table(path)
     manifest = json.loads((d / "manifest.json").read_text())
-    return {k: np.asarray(v) for k, v in table.items()}, manifest
+    return {k: table.column(k).to_numpy() for k in table.column_names}, manifest
 
 
-def _front(x: np.ndarray, block: int = 2048) -> np.ndarray:
+def _dominated_by(cand: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """For each row of ``pts``: is it dominated by some row of ``cand``? (maximised objectives; a loop over
+    the few objectives, (len(pts), len(cand)) comparisons each)"""
+    if len(cand) == 0 or len(pts) == 0:
+        return np.zeros(len(pts), bool)
+    ge = np.ones((len(pts), len(cand)), bool)
+    gt = np.zeros((len(pts), len(cand)), bool)
+    for j in range(pts.shape[1]):
+        c, q = cand[None, :, j], pts[:, j, None]
+        ge &= c >= q
+        gt |= c > q
+    return np.any(ge & gt, axis=1)
+
+
+def _front(x: np.ndarray, block: int = 512) -> np.ndarray:
     """Non-dominated mask of the rows of ``x`` (maximised; no NaN). Rows in descending lexicographic order
-    cannot be dominated by a later row, so each block of them is checked against the front found so far and
-    against itself (a dominated row's dominator is dominated by a front row: transitivity)."""
+    cannot be dominated by a later row, so each block of them is checked against the front found so far,
+    and its survivors against each other (a dominated row's dominator is dominated by a front row:
+    transitivity)."""
     n = len(x)
     order = np.lexsort(tuple(-x[:, j] for j in range(x.shape[1] - 1, -1, -1)))
     xs = x[order]
@@ -40,11 +55,10 @@ def _front(x: np.ndarray, block: int = 2048) -> np.ndarray:
     front = xs[:0]
     for b0 in range(0, n, block):
         blk = xs[b0:b0 + block]
-        cand = np.concatenate([front, blk])
-        ge = np.all(cand[None, :, :] >= blk[:, None, :], axis=2)
-        gt = np.any(cand[None, :, :] > blk[:, None, :], axis=2)
-        nd = ~np.any(ge & gt, axis=1)
-        keep[b0:b0 + len(blk)] = nd
+        alive = np.flatnonzero(~_dominated_by(front, blk))
+        sub = blk[alive]
+        nd = alive[~_dominated_by(sub, sub)]
+        keep[b0 + nd] = True
         front = np.concatenate([front, blk[nd]])
     out = np.zeros(n, bool)
     out[order] = keep
@@ -255,27 +269,33 @@ def _soil_figure(per, soils, col, path, meta):
 
 
 def _top_runs(spec, table, ids, out, meta):
-    """Re-run the flat drive of the top designs (single runs with traces) on the first soil."""
+    """Re-run the flat drive of the top designs (their config objects, traces) on the first soil: one batched,
+    compiled call for all of them (the sweep's base structure)."""
     if "flat_drive" not in spec["scenarios"] or not spec["soils"]:
         return None
     from rcast_jax.chassis import load_chassis
     from rcast_jax.design.sweepfile import apply
-    from rcast_jax.scenarios import registry
+    from rcast_jax.scenarios import mobility, registry
+    from rcast_jax.scenarios.conditions import drive_settings
     from rcast_jax.terramechanics import load_soil
     plt = _plt()
     base = load_chassis(spec["chassis"])
     soil = load_soil(spec["soils"][0])
-    sc = registry.get("flat_drive")
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    p = registry.get("flat_drive").validate(dict(spec["scenario_params"].get("flat_drive", {})))
+    every = 20
+    settings = drive_settings("flat_drive", p, record_every=every)
+    cfgs = []
     for vid in ids:
         j = np.flatnonzero(table["variant_id"] == vid)[0]
-        cfg = apply(base, [tuple(p) for p in spec["parameters"]], [float(table[p[0]][j]) for p in spec["parameters"]])
-        p = dict(spec["scenario_params"].get("flat_drive", {}))
-        res = sc.run(cfg, soil, p)
-        s = res.series
-        axes[0].plot(s["t"], s["x_m"], label=f"variant {vid}")
-        axes[1].plot(s["t"], np.mean(s["sinkage_m"], axis=1) * 1e3)
-        axes[2].plot(s["t"], s["pitch_deg"])
+        cfgs.append(apply(base, [tuple(q) for q in spec["parameters"]], [float(table[q[0]][j]) for q in spec["parameters"]]))
+    _, traces, _, _ = mobility.batch_flat_drive(cfgs, [soil], settings=settings, base=base)
+    tr = {k: np.asarray(v) for k, v in traces.items()}
+    t = (np.arange(tr["x"].shape[1]) + 1) * every * settings.dt
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    for i, vid in enumerate(ids):
+        axes[0].plot(t, tr["x"][i], label=f"variant {vid}")
+        axes[1].plot(t, np.mean(tr["sinkage_m"][i], axis=1) * 1e3)
+        axes[2].plot(t, np.degrees(tr["pitch"][i]))
     for ax, yl in zip(axes, ("x [m]", "mean sinkage [mm]", "pitch [deg]")):
         ax.set_xlabel("t [s]")
         ax.set_ylabel(yl)

@@ -205,6 +205,8 @@ def _run(spec, out, space, plans, shard_size, progress, max_shards, process_inde
     sharding = _batch_sharding()
     writer = _Writer()
     timings = []
+    name = "timing.json" if process_count == 1 else f"timing_process{process_index}.json"  # one file per process
+    timing = _TimingLog(out / name, shard_size, process_index, process_count)
     t0 = time.time()
     pending = None
     try:
@@ -232,14 +234,12 @@ def _run(spec, out, space, plans, shard_size, progress, max_shards, process_inde
                 wall = time.time() - t_disp
                 timings.append({"shard": j, "variants": hi_j - lo_j, "wall_s_since_dispatch": wall,
                                 "finished_at_s": time.time() - t0})
+                timing.update(timings, time.time() - t0)  # after every shard: a killed run keeps its timings
                 if log is not None:
                     log(f"shard {j + 1}/{n_shards}: {hi_j - lo_j} variants, {wall:.1f} s since dispatch")
             pending = launched
     finally:
         writer.close()
-        if timings:  # one timing file per process (no two processes rewrite the same file)
-            name = "timing.json" if process_count == 1 else f"timing_process{process_index}.json"
-            _append_timing(out / name, timings, shard_size, time.time() - t0, process_index, process_count)
     complete = all(_shard_path(out, i).exists() for i in range(n_shards))
     if complete:  # any process that sees the last shard written assembles (atomic: identical content)
         assemble(out, n_shards, spec)
@@ -281,8 +281,8 @@ def shard_columns(spec: SweepSpec, space, values: np.ndarray, ids: np.ndarray, f
     cols = {"variant_id": rep(ids).astype(np.int64), "soil": np.tile(np.array(list(spec.soils) or [""], dtype=object), n),
             "valid": rep(valid), "invalid_reason": rep(reasons[code]),
             "mass_kg": rep(np.where(valid, np.asarray(first["mass_kg"], dtype=float)[:n], np.nan))}
-    for k, (name, _, _) in enumerate(spec.parameters):
-        cols[name] = rep(values[:, k])
+    for k, (name, _, _) in enumerate(spec.parameters):  # the values simulated (integer fields rounded)
+        cols[name] = rep(np.round(values[:, k]) if space.setters[k].integer else values[:, k])
     for sc in spec.scenarios:
         res = fetched[sc]
         per_row = lambda a: np.asarray(a)[:n].reshape(n * ns) if np.ndim(a) == 2 else rep(a)  # noqa: E731
@@ -317,11 +317,17 @@ def _write_json(path: Path, obj) -> None:
     os.replace(tmp, path)
 
 
-def _append_timing(path: Path, shards: list, shard_size: int, wall: float, process_index: int = 0,
-                   process_count: int = 1) -> None:
-    import jax
-    old = json.loads(path.read_text()) if path.exists() else {"runs": []}
-    old["runs"].append({"shard_size": shard_size, "wall_s": wall, "shards": shards,
-                        "device": str(jax.local_devices()[0].device_kind), "device_count": jax.local_device_count(),
-                        "process_index": process_index, "process_count": process_count})
-    _write_json(path, old)
+class _TimingLog:
+    """``timing.json``: one entry per run of this directory (earlier runs kept), rewritten after each shard."""
+
+    def __init__(self, path: Path, shard_size: int, process_index: int, process_count: int):
+        import jax
+        self.path = path
+        self.runs = json.loads(path.read_text())["runs"] if path.exists() else []
+        self.run = {"shard_size": shard_size, "wall_s": 0.0, "shards": [],
+                    "device": str(jax.local_devices()[0].device_kind), "device_count": jax.local_device_count(),
+                    "process_index": process_index, "process_count": process_count}
+
+    def update(self, shards: list, wall: float) -> None:
+        self.run.update(shards=list(shards), wall_s=wall)
+        _write_json(self.path, {"runs": self.runs + [self.run]})
