@@ -38,9 +38,11 @@ from rcast_jax.design.sweepfile import SweepSpec
 
 # Auto shard size (when the sweep file sets none). Accelerators: as many variants as keep the largest
 # scenario batch under MAX_ENVS environments and under MEMORY_SHARE of the device memory at BYTES_PER_ENV
-# (live buffers of one environment of the rollout, float32; results/bench/NOTES.md has the measurement).
+# (peak device memory per environment of the rollout, float32: 9.1-9.7 kB measured on an H100 at batch
+# 32768-131072, results/bench/bench_h100.json; twice that here as a margin). Throughput on the H100 was
+# 17.4 M env-steps/s at 32768 environments and 16.1 M at 131072, flat enough that fewer, larger shards win.
 MAX_ENVS = 131072
-BYTES_PER_ENV = 120_000
+BYTES_PER_ENV = 20_000
 MEMORY_SHARE = 0.5
 CPU_SHARD = 1024
 
@@ -98,6 +100,7 @@ def auto_shard_size(plans, n_soils: int, samples: int) -> int:
             limit = 16e9
         n = int(min(MAX_ENVS * n_dev, MEMORY_SHARE * limit * n_dev / BYTES_PER_ENV) // per)
     n = max(1, min(n, samples))
+    n = math.ceil(samples / math.ceil(samples / n))  # balanced: the last shard is not mostly padding
     return int(math.ceil(n / n_dev) * n_dev)
 
 
