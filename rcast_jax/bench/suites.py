@@ -297,6 +297,38 @@ def sweep_case(n_variants=10000, soils=("dry_sand", "lete_sand", "lunar_soil", "
             "what": "sample + transfer + build + run + fetch + columns + Parquet write, one shard"}
 
 
+# ------------------------------------------------------------------------------------------- batch build
+def build_case(n_variants=100000, repeats=3):
+    """Building a batch from parameter arrays: rb_example's space, ``n_variants`` Sobol rows x 4 soils -> the
+    flat-drive environments (model parameters, tread, soil, terrain, gravity, flat-ground pose, validity) on the
+    device; the first call compiles, the median of the repeats is the build time."""
+    from pathlib import Path
+
+    from rcast_jax.design.sweep import physical_samples, plans_for
+    from rcast_jax.design.sweepfile import load_sweep
+    from rcast_jax.scenarios import arrays
+    from rcast_jax.terramechanics import load_soil
+    import dataclasses
+    spec = load_sweep(Path(__file__).resolve().parents[2] / "sweeps" / "rb_example.toml")
+    spec = dataclasses.replace(spec, samples=n_variants)
+    _, plans = plans_for(spec)
+    plan = next(p for p in plans if p.scenario == "flat_drive")
+    soils = arrays.soil_table([load_soil(n) for n in spec.soils])
+    t0 = time.perf_counter()
+    rows_host = physical_samples(spec)
+    sample_s = time.perf_counter() - t0
+    build = jax.jit(lambda r, s: arrays._soil_envs_jit(plan, r, s))
+    times = []
+    for k in range(repeats + 1):
+        t0 = time.perf_counter()
+        rows = jax.device_put(rows_host.astype(np.dtype(jnp.asarray(0.0).dtype)))
+        jax.block_until_ready(build(rows, soils))
+        times.append(time.perf_counter() - t0)
+    return {"variants": n_variants, "envs": n_variants * len(spec.soils), "sample_s": sample_s,
+            "first_call_s": times[0], "build_s": float(np.median(times[1:])),
+            "what": "transfer of the (variants x parameters) array + jitted build of the batched environments"}
+
+
 # ------------------------------------------------------------------------------------------- CPU baselines
 def _c_mujoco_worker(args):
     steps, seed = args

@@ -14,7 +14,7 @@ from rcast_jax.cli.common import out_dir
 
 def register(sub) -> None:
     p = sub.add_parser("bench", help="benchmarks (writes DIR/bench.json and a throughput plot)")
-    p.add_argument("--suite", default="all", help="comma list of rover,variants,testbed,fit,grad,sweep,baselines,discover "
+    p.add_argument("--suite", default="all", help="comma list of rover,variants,testbed,fit,grad,sweep,build,baselines,discover "
                                                   "or 'all'")
     p.add_argument("--batch", default="1,64,1024,8192", help="batch sizes of the rover / testbed cases")
     p.add_argument("--variants-batch", default=None, help="batch sizes of the variants case (default: --batch)")
@@ -22,6 +22,7 @@ def register(sub) -> None:
     p.add_argument("--steps", type=int, default=400, help="steps per timed rollout")
     p.add_argument("--fit-batch", type=int, default=256)
     p.add_argument("--sweep-variants", type=int, default=10000)
+    p.add_argument("--build-variants", type=int, default=100000)
     p.add_argument("--baseline-steps", type=int, default=2000)
     p.add_argument("--cpu-batch", default="1,64,1024", help="batch sizes of the MJX-on-CPU baseline")
     p.add_argument("--float32", action="store_true", help="float32 (default on GPU; float64 on CPU)")
@@ -36,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from rcast_jax.bench import suites
     from rcast_jax.io import provenance, write_json
 
-    suites_on = {"rover", "variants", "testbed", "fit", "grad", "sweep", "baselines", "discover"} if args.suite == "all" else \
+    suites_on = {"rover", "variants", "testbed", "fit", "grad", "sweep", "build", "baselines", "discover"} if args.suite == "all" else \
         set(args.suite.split(","))
     batches = [int(b) for b in args.batch.split(",")]
     out = out_dir(args.out)
@@ -84,6 +85,10 @@ def run(args: argparse.Namespace) -> int:
             res["sweep_shard"]["kernel_env_steps_per_s"] = near["env_steps_per_s"]
             res["sweep_shard"]["kernel_batch"] = near["batch"]
             res["sweep_shard"]["end_to_end_over_kernel"] = res["sweep_shard"]["env_steps_per_s"] / near["env_steps_per_s"]
+        save()
+    if "build" in suites_on:
+        log(f"build: a {args.build_variants}-variant batch from parameter arrays")
+        res["build"] = suites.build_case(args.build_variants)
         save()
     if "baselines" in suites_on:
         log("baselines: C MuJoCo + numpy forces on every core")
@@ -175,6 +180,6 @@ def _print_table(res):
     for r in res.get("discover") or []:
         print(f"discover {r['case']:>24}: {r['rows']} rows, {r['wall_s']:.0f} s, selected {r.get('selected')}"
               f" (exact: {r.get('exact')})")
-    for key in ("fit", "grad", "sweep_shard", "c_mujoco_numpy", "ratios"):
+    for key in ("fit", "grad", "sweep_shard", "build", "c_mujoco_numpy", "ratios"):
         if key in res:
             print(f"{key}: {res[key]}")
