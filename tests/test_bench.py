@@ -39,3 +39,8 @@ def test_c_mujoco_baseline_runs_on_the_cpu_while_the_parent_holds_a_device():
 def test_sweep_shard_case_counts_its_env_steps():
     r = suites.sweep_case(n_variants=4, duration=0.005, repeats=1)
     assert r["env_steps"] == 4 * 4 * 10 and r["env_steps_per_s"] > 0 and r["shard_s"] > 0
+
+
+def test_build_case_builds_the_batch():
+    r = suites.build_case(n_variants=50, repeats=1)
+    assert r["envs"] == 200 and r["build_s"] > 0 and r["first_call_s"] >= r["build_s"]

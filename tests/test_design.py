@@ -185,7 +185,7 @@ def test_sweep_is_resumable_and_every_row_appears_once(tmp_path):
     assert rcast(["rank", str(out), "--out", str(rep), "--top", "2"]) == 0
     html = (rep / "report.html").read_text()
     assert "Ranked designs" in html and "Pareto" in html
-    _render_in_chromium(rep / "report.html", REPO / "results" / "ranking" / "render_check.png")
+    _render_in_chromium(rep / "report.html", tmp_path / "render_check.png")  # tests write only to tmp
 
 
 def _render_in_chromium(html: Path, png: Path):
