@@ -91,3 +91,17 @@ def test_testbed_cases_keep_the_order_and_the_soil_scatter():
                             float(soil.friction_angle_deg) * (1 + e[2]), rel=1e-15)
                         assert float(cases.wheel.grouser_count[k]) == float(wheel.grouser_count)
                         k += 1
+
+
+@pytest.mark.parametrize("mode", ["steady", "dynamic"])
+def test_a_second_testbed_run_compiles_nothing(mode):
+    """The testbed's jitted programs are built once per static configuration (issue 16, item 4): a second
+    run of the same shapes, with another seed, triggers no XLA compilation."""
+    from rcast_jax.scenarios import testbed
+    from rcast_jax.terramechanics import ModelSpec, load_soil, make_wheel
+    args = ([load_soil("dry_sand")], ["dry_sand"], [make_wheel(0.1, 0.05)], ["w"], [20.0], [0.1, 0.3], mode,
+            ModelSpec())
+    testbed.run(*args, settings=testbed.TestbedSettings(duration=0.05, average_time=0.02, seed=0))
+    with count_compiles() as c:
+        testbed.run(*args, settings=testbed.TestbedSettings(duration=0.05, average_time=0.02, seed=5))
+    assert c["n"] == 0, c

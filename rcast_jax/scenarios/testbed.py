@@ -17,6 +17,7 @@ Every slip x wheel x soil x trial of a run goes through one compiled, batched (v
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Callable, Sequence
 
@@ -113,11 +114,17 @@ def make_cases(soils: Sequence[Soil], wheels: Sequence[Wheel], loads, slips, set
 
 def run_steady(cases: Case, spec: ModelSpec):
     """Steady-state path for a batch of cases: dict of arrays (B,)."""
+    return _steady_program(spec)(cases)
+
+
+@functools.lru_cache(maxsize=32)
+def _steady_program(spec: ModelSpec):
+    """The jitted steady-state batch of ``spec``, built once (a second run of the same shapes compiles nothing)."""
     def one(c: Case):
         f = steady_state(c.soil, c.wheel, c.load, c.slip, 0.0, spec)
         return {"drawbar_pull_N": f.drawbar_pull, "torque_Nm": f.torque, "sinkage_m": f.sinkage,
                 "vertical_force_N": f.vertical_force, "slip_measured": c.slip}
-    return jax.jit(jax.vmap(one))(cases)
+    return jax.jit(jax.vmap(one))
 
 
 def _rig_mjcf(dt: float) -> str:
@@ -224,10 +231,9 @@ def run_dynamic(cases: Case, spec: ModelSpec, settings: TestbedSettings,
                 progress: Callable[[int, int], None] | None = None):
     """Dynamic MJX path for a batch of cases: dict of arrays (B,) (means over the averaging window)."""
     s = settings
-    init, advance, finish, n_steps = _rig_program(spec, s)
-    chunk = math.ceil(n_steps / s.chunks)
-    init_b = jax.jit(jax.vmap(init))
-    adv_b = jax.jit(jax.vmap(lambda cr, c, k0: advance(cr, c, k0, chunk), in_axes=(0, 0, None)))
+    # the program does not depend on the trials' seed, count or scatter (those only make the cases)
+    init_b, adv_b, finish = _dynamic_programs(spec, dataclasses.replace(s, seed=0, trials=1, variability=0.0))
+    chunk = math.ceil(int(round(s.duration / s.dt)) / s.chunks)
     carry = init_b(cases)
     for i in range(s.chunks):
         carry = adv_b(carry, cases, i * chunk)
@@ -236,6 +242,17 @@ def run_dynamic(cases: Case, spec: ModelSpec, settings: TestbedSettings,
     mean = np.asarray(jax.vmap(finish)(carry))
     return {"drawbar_pull_N": mean[:, 0], "vertical_force_N": mean[:, 1], "torque_Nm": mean[:, 2],
             "sinkage_m": mean[:, 3], "slip_measured": mean[:, 4]}
+
+
+@functools.lru_cache(maxsize=32)
+def _dynamic_programs(spec: ModelSpec, settings: TestbedSettings):
+    """(init, advance one chunk, finish) of the dynamic rig, jitted once per (spec, settings)."""
+    with jax.ensure_compile_time_eval():  # the rig model is built eagerly: the cache holds no tracers
+        init, advance, finish, n_steps = _rig_program(spec, settings)
+    chunk = math.ceil(n_steps / settings.chunks)
+    init_b = jax.jit(jax.vmap(init))
+    adv_b = jax.jit(jax.vmap(lambda cr, c, k0: advance(cr, c, k0, chunk), in_axes=(0, 0, None)))
+    return init_b, adv_b, finish
 
 
 def to_dataset(results: dict, labels: CaseLabels, soil_names: Sequence[str], wheel_ids: Sequence[str],
