@@ -217,15 +217,13 @@ def _folds(ds: WheelDataset, levels: Levels, by: str, max_folds: int) -> list[np
     return [~h for h in held]
 
 
-def numerics_check(problem: _Problem, base: Soil, data: FitData, u, mask, fixed, order: int) -> dict:
-    """Quadrature and steady-state convergence at the fitted parameters, relative to the noise scale."""
+@functools.lru_cache(maxsize=16)
+def _numerics_program(spec, order: int):
+    """Production vs reference-order steady state per data row, jitted once per (spec, order)."""
     from rcast_jax.terramechanics import Wheel, forces_at_slip, steady_state
-    phys = _physical(problem, jnp.asarray(u), jnp.asarray(mask), jnp.asarray(fixed))
-    soil = base.set(**phys)
-    spec = problem.model.spec
     fine = dataclasses.replace(spec, quad_order=order)
 
-    def row(r, b, gc, gh, w, s):
+    def row(soil, r, b, gc, gh, w, s):
         wheel = Wheel(radius=r, width=b, grouser_count=gc, grouser_height=gh)
         a = steady_state(soil, wheel, w, s, 0.0, spec)
         f = forces_at_slip(soil, wheel, a.sinkage, s, 0.0, fine)
@@ -234,8 +232,16 @@ def numerics_check(problem: _Problem, base: Soil, data: FitData, u, mask, fixed,
         y_b = jnp.stack([b_.drawbar_pull, b_.torque, b_.sinkage])
         return y_a, y_b, jnp.abs(a.vertical_force - w) / w, jnp.abs(f.vertical_force - w) / w
 
-    ya, yb, bal, bal_fine = jax.jit(jax.vmap(row))(data.radius, data.width, data.grouser_count, data.grouser_height,
-                                                   data.load, data.slip)
+    return jax.jit(jax.vmap(row, in_axes=(None, 0, 0, 0, 0, 0, 0)))
+
+
+def numerics_check(problem: _Problem, base: Soil, data: FitData, u, mask, fixed, order: int) -> dict:
+    """Quadrature and steady-state convergence at the fitted parameters, relative to the noise scale."""
+    phys = _physical(problem, jnp.asarray(u), jnp.asarray(mask), jnp.asarray(fixed))
+    soil = base.set(**phys)
+    spec = problem.model.spec
+    ya, yb, bal, bal_fine = _numerics_program(spec, order)(soil, data.radius, data.width, data.grouser_count,
+                                                          data.grouser_height, data.load, data.slip)
     err = np.max(np.abs(np.asarray(ya) - np.asarray(yb)), axis=0) / np.asarray(data.scale)
     return {"quadrature_order": spec.quad_order, "reference_order": order,
             "quadrature_error_over_noise": dict(zip(QUANTITIES, map(float, err))),

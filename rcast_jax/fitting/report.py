@@ -1,6 +1,7 @@
 """fit.json and fit.png of a soil fit."""
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import jax
@@ -11,6 +12,13 @@ from rcast_jax.fitting.api import FitReport
 from rcast_jax.io import write_json
 from rcast_jax.terramechanics import ModelSpec, Wheel, steady_state
 from rcast_jax.wheeldata import WheelDataset
+
+
+@functools.lru_cache(maxsize=16)
+def _curve_program(spec: ModelSpec):
+    """Steady state over a slip grid, jitted once per model spec (soil, wheel and load are arguments)."""
+    return jax.jit(jax.vmap(lambda soil, wheel, load, s: steady_state(soil, wheel, load, s, 0.0, spec),
+                            in_axes=(None, None, None, 0)))
 
 
 def model_curves(report: FitReport, ds: WheelDataset, n: int = 41) -> dict:
@@ -30,7 +38,7 @@ def model_curves(report: FitReport, ds: WheelDataset, n: int = 41) -> dict:
         wheel = Wheel(radius=jnp.asarray(ds.radius_m[i0]), width=jnp.asarray(ds.width_m[i0]),
                       grouser_count=jnp.asarray(0.0 if np.isnan(gc) else gc),
                       grouser_height=jnp.asarray(np.nan_to_num(ds.grouser_height_m[i0])))
-        f = jax.jit(jax.vmap(lambda s: steady_state(report.soil, wheel, load, s, 0.0, spec)))(jnp.asarray(slips))
+        f = _curve_program(spec)(report.soil, wheel, jnp.asarray(load), jnp.asarray(slips))
         curves[f"{ds.wheel_id[i0]}, W = {load:.3g} N"] = {"slip": slips, "drawbar_pull_N": np.asarray(f.drawbar_pull),
                                                            "torque_Nm": np.asarray(f.torque),
                                                            "sinkage_m": np.asarray(f.sinkage)}

@@ -16,6 +16,7 @@ several batched rovers) launch the rover off the corner, so the batch axis is ke
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Callable
 
@@ -88,6 +89,7 @@ class _Lane:
     mu: jnp.ndarray
 
 
+@functools.lru_cache(maxsize=16)
 def make_runner(cfg, s: StepDescentSettings):
     """Compile the per-set-point advance function; returns (init_lane, advance)."""
     rover, _ = build_rover(cfg, timestep=s.dt)
