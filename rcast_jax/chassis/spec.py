@@ -15,6 +15,10 @@ from typing import Sequence
 import numpy as np
 
 JOINT_ROLES = ("free", "suspension", "spin", "steer", "walk")
+# Position-hold servo of actuated walking and steering joints [N m/rad], [N m s/rad]: the one default of every
+# family with such joints (a config's [suspension] servo_kp / servo_kd override it; rcast_jax.sim.control).
+HOLD_KP = 2000.0
+HOLD_KD = 20.0
 
 
 @dataclasses.dataclass(frozen=True)

@@ -39,7 +39,7 @@ import numpy as np
 from rcast_jax.chassis import inertia
 from rcast_jax.chassis.common import check_grousers, check_track, read_header, read_wheels
 from rcast_jax.chassis.rocker_bogie import RockerBogieConfig, pose_for_heights
-from rcast_jax.chassis.spec import BodySpec, GeomSpec, JointSpec
+from rcast_jax.chassis.spec import HOLD_KD, HOLD_KP, BodySpec, GeomSpec, JointSpec
 from rcast_jax.core.errors import ConfigError
 from rcast_jax.core.pytree import pytree_dataclass
 from rcast_jax.core.smath import xp_of
@@ -82,8 +82,8 @@ class ThreeBogieConfig:
     joint_damping: float = 1.0
     wheel_armature: float = 0.01
     link_thickness: float = 0.03
-    servo_kp: float = 2000.0
-    servo_kd: float = 20.0
+    servo_kp: float = HOLD_KP
+    servo_kd: float = HOLD_KD
     lock: tuple = ()
     source: str = "<built-in>"
 
@@ -169,8 +169,8 @@ def from_table(t: Table) -> ThreeBogieConfig:
     kw = dict(joint_damping=su.number("joint_damping", default=1.0, ge=0.0),
               wheel_armature=su.number("wheel_armature", default=0.01, ge=0.0),
               link_thickness=su.number("link_thickness", default=0.03, gt=0.0),
-              servo_kp=su.number("servo_kp", default=2000.0, gt=0.0),
-              servo_kd=su.number("servo_kd", default=20.0, ge=0.0))
+              servo_kp=su.number("servo_kp", default=HOLD_KP, gt=0.0),
+              servo_kd=su.number("servo_kd", default=HOLD_KD, ge=0.0))
     lock = su.strings("lock", default=(), choices=LOCKABLE)
     su.finish()
     t.finish()

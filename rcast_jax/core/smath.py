@@ -8,6 +8,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+# The 97.5 % quantile of the standard normal distribution (two-sided 95 % intervals), to 16 digits.
+Z975 = 1.959963984540054
+
 # Below this squared norm a vector is treated as zero; keeps sqrt's gradient finite at 0.
 _NORM_EPS2 = 1e-24
 
@@ -17,12 +20,6 @@ def safe_norm(x, axis=-1, keepdims=False):
     sq = jnp.sum(x * x, axis=axis, keepdims=keepdims)
     ok = sq > _NORM_EPS2
     return jnp.where(ok, jnp.sqrt(jnp.where(ok, sq, 1.0)), 0.0)
-
-
-def safe_normalize(x, axis=-1):
-    """x / |x|, returning 0 for a zero vector with finite gradients."""
-    n = safe_norm(x, axis=axis, keepdims=True)
-    return x / jnp.where(n > 0.0, n, 1.0)
 
 
 def safe_pow(base, exponent):

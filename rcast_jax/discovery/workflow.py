@@ -38,6 +38,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from rcast_jax.core.smath import Z975
 from rcast_jax.discovery import stats
 from rcast_jax.fitting import engine
 from rcast_jax.fitting.api import DEFAULT_FREE
@@ -525,7 +526,7 @@ def _judge(iteration, name, ev, current, problem: _Problem, n_obs, s: DiscoveryS
         sd = abs(slope) * math.sqrt(max(cov[i, i], 0.0))
         n = problem.space.names[i]
         params[n] = x
-        intervals[n] = [x - 1.959963984540054 * sd, x + 1.959963984540054 * sd]
+        intervals[n] = [x - Z975 * sd, x + Z975 * sd]
         if t.at_bound(u):
             plausible = False
             reasons.append(f"{n} = {x:.4g} sits on a limit of its physical range")

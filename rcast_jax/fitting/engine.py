@@ -28,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from rcast_jax.core.smath import Z975
 from rcast_jax.fitting.data import FitData
 from rcast_jax.fitting.space import Space
 
@@ -255,7 +256,7 @@ def fit_many(model, space: Space, base, batch: FitData, u_init, settings: FitSet
     return tuple(np.asarray(o) for o in out)
 
 
-def intervals_from_cov(space: Space, u: np.ndarray, cov: np.ndarray, z: float = 1.959963984540054):
+def intervals_from_cov(space: Space, u: np.ndarray, cov: np.ndarray, z: float = Z975):
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     lo = space.to_physical(jnp.asarray(u - z * sd))
     hi = space.to_physical(jnp.asarray(u + z * sd))
@@ -266,8 +267,3 @@ def correlation(cov: np.ndarray) -> np.ndarray:
     sd = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
     c = cov / np.outer(sd, sd)
     return np.clip(c, -1.0, 1.0)
-
-
-def z975() -> float:
-    return 1.959963984540054
-

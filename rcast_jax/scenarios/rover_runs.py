@@ -23,7 +23,7 @@ import numpy as np
 
 from rcast_jax.chassis import build_rover, families, with_params
 from rcast_jax.core.pytree import pytree_dataclass
-from rcast_jax.sim.control import actuator_controls
+from rcast_jax.sim.control import actuator_controls, hold_gains
 from rcast_jax.sim.step import initial_data, step
 
 FLAGS = {0: None, 1: "non-finite state (NaN)", 2: "runaway penetration (sinkage > 0.8 wheel radius)",
@@ -87,7 +87,7 @@ def _env_rollout(cfg0, settings: DriveSettings):
     wq = jnp.asarray(lay.wheel_qpos)
     wd = jnp.asarray(lay.wheel_dof)
     rec = max(int(s.record_every), 0)
-    kp_hold, kd_hold = getattr(cfg0, "servo_kp", 2000.0), getattr(cfg0, "servo_kd", 20.0)
+    kp_hold, kd_hold = hold_gains(cfg0)
 
     def one(env: Env):
         rover = with_params(rover0, cfg0, env.params)

@@ -31,7 +31,7 @@ from rcast_jax.chassis import families
 from rcast_jax.contact import FixedDirection, RigidPenalty
 from rcast_jax.core.pytree import pytree_dataclass
 from rcast_jax.sim import initial_data, step, wheel_pd_torque, wheel_states
-from rcast_jax.sim.control import actuator_controls
+from rcast_jax.sim.control import actuator_controls, hold_gains
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,7 +110,7 @@ def make_runner(cfg, s: StepDescentSettings):
                               tangential=FixedDirection(mu=lane.mu, direction=jnp.array([1.0, 0.0, 0.0]),
                                                         lateral_mu=s.lateral_mu))
         tau = wheel_pd_torque(rover, d, hold, 0.0, s.wheel_kp, s.wheel_kd)
-        ctrl = actuator_controls(rover, d, tau, q0, getattr(cfg, "servo_kp", 2000.0), getattr(cfg, "servo_kd", 20.0))
+        ctrl = actuator_controls(rover, d, tau, q0, *hold_gains(cfg))
         d, out = step(rover, d, terr, ground, ctrl)
         # controller on the rear wheels' height (kinematics of the state the forces were computed on)
         ws = wheel_states(rover, d)

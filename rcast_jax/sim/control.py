@@ -4,9 +4,15 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from rcast_jax.chassis.model import Rover
+from rcast_jax.chassis.spec import HOLD_KD, HOLD_KP
 
 
-def actuator_controls(rover: Rover, d, wheel_torque, hold_qpos, kp: float = 2000.0, kd: float = 20.0):
+def hold_gains(cfg) -> tuple[float, float]:
+    """(kp, kd) of the hold servo of ``cfg`` (its own, or the defaults for families without actuated joints)."""
+    return float(getattr(cfg, "servo_kp", HOLD_KP)), float(getattr(cfg, "servo_kd", HOLD_KD))
+
+
+def actuator_controls(rover: Rover, d, wheel_torque, hold_qpos, kp: float = HOLD_KP, kd: float = HOLD_KD):
     """ctrl (nu,): wheel torques on the spin motors; PD position servos (kp [N m/rad], kd [N m s/rad])
     holding every walking and steering joint at ``hold_qpos`` (the qpos of the set points)."""
     lay = rover.layout

@@ -44,6 +44,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from rcast_jax.core.errors import DataError
+from rcast_jax.core.smath import Z975
 
 REQUIRED_COLUMNS: tuple[str, ...] = (
     "wheel_id", "radius_m", "width_m", "grouser_count", "grouser_height_m", "vertical_load_N", "slip",
@@ -60,7 +61,6 @@ _T975 = (
     2.200985, 2.178813, 2.160369, 2.144787, 2.131450, 2.119905, 2.109816, 2.100922, 2.093024, 2.085963,
     2.079614, 2.073873, 2.068658, 2.063899, 2.059539, 2.055529, 2.051831, 2.048407, 2.045230, 2.042272,
 )
-_Z975 = 1.959963984540054
 
 
 def t_quantile_975(dof: int) -> float:
@@ -74,7 +74,7 @@ def t_quantile_975(dof: int) -> float:
         raise ValueError(f"degrees of freedom must be >= 1, got {dof}")
     if dof <= len(_T975):
         return _T975[dof - 1]
-    x = _Z975
+    x = Z975
     g1 = (x**3 + x) / 4.0
     g2 = (5 * x**5 + 16 * x**3 + 3 * x) / 96.0
     g3 = (3 * x**7 + 19 * x**5 + 17 * x**3 - 15 * x) / 384.0
