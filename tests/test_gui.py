@@ -35,7 +35,9 @@ from rcast_jax.terramechanics.params import BASE_NAMES, soil_from_dict, soil_fro
 
 RANK_PROMOTION = "allow"  # the server's worker steps MJX (step_descent)
 REPO = Path(__file__).resolve().parents[1]
-SHOTS = REPO / "results" / "gui"
+# Screenshots go to a temporary folder; the README's images are made on purpose with
+# RCAST_GUI_SHOTS=results/gui .venv/bin/python -m pytest tests/test_gui.py (a plain test run changes no tracked file)
+SHOTS = Path(os.environ.get("RCAST_GUI_SHOTS") or tempfile.mkdtemp(prefix="rcast_gui_shots_"))
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync"]
