@@ -94,9 +94,13 @@ def test_every_registry_scenario_runs(name):
         assert np.asarray(v).shape[0] == t.shape[0], k
     if res.frames is not None:
         assert res.frames["body_xyz"].shape[0] == len(res.frames["t"])
-    with pytest.raises(ConfigError, match="is out of range"):
-        sc.validate({p.name: p.hi * 10 + 1 for p in sc.params[:1]}) if sc.params else (_ for _ in ()).throw(
-            ConfigError("x", "y", "is out of range"))
+    if sc.params:
+        with pytest.raises(ConfigError, match="is out of range"):
+            sc.validate({sc.params[0].name: sc.params[0].hi * 10 + 1})
+    else:
+        assert sc.validate({}) == {}
+    with pytest.raises(ConfigError, match="is not a parameter"):
+        sc.validate({"no_such_parameter": 1.0})
 
 
 def test_tipover_matches_hand_geometry():

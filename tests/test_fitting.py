@@ -121,6 +121,15 @@ def test_fit_many_pads_uneven_data_sets():
                                              space.from_physical({"k_phi": 4e6, "friction_angle_deg": 28.0}),
                                              FitSettings(starts=2, adam_max_chunks=4))
     assert np.all(np.isfinite(u)) and np.all(done)
+    # padding changes nothing: each data set fitted alone, at its own number of rows, gives the same fit
+    for k, d in enumerate((a, b)):
+        alone = jax.tree_util.tree_map(lambda x: x[None], d)
+        u1, loss1, cov1, _, _ = engine.fit_many(SteadyModel(), space, true, alone,
+                                                space.from_physical({"k_phi": 4e6, "friction_angle_deg": 28.0}),
+                                                FitSettings(starts=2, adam_max_chunks=4))
+        np.testing.assert_allclose(u[k], u1[0], rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(loss[k], loss1[0], rtol=1e-8)
+        np.testing.assert_allclose(cov[k], cov1[0], rtol=1e-6, atol=1e-12)
 
 
 def test_real_cmu_wheels_fit(shared_data, tmp_path):
