@@ -196,7 +196,8 @@ def test_t_quantile_matches_scipy():
 
 
 # ---------------------------------------------------------------------- loaders (real data)
-# Means per slip level at slip angle 0 (project physics reference, derived from the raw files):
+# Means per slip level at slip angle 0 as quoted in the project physics reference (checked against the raw
+# files in test_cmu_reference_means, which derives every level from them independently):
 # slip -> (DP grouser, DP smooth) [N], (sinkage grouser, sinkage smooth) [mm]
 CMU_REF = {
     -1.0: ((-38.9, -38.8), (49.2, 50.3)),
@@ -212,16 +213,39 @@ def cmu(shared_data):
     return {w: load_cmu(d / f"all_{w}_data.csv", w) for w in ("grouser", "smooth")}
 
 
+def _raw_cmu_means(path):
+    """Per-set-point means at slip angle 0 straight from the raw CSV (the csv module, not the loader), a set
+    point being one commanded rim speed Vry [mm/s]: (mean measured slip, drawbar pull = -avg_Fy [N], sinkage =
+    -avg_Z [mm], trials) in the authors' model frame."""
+    import csv
+    groups: dict = {}
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            if float(r["beta"]) != 0.0:
+                continue
+            groups.setdefault(float(r["Vry"]), []).append((float(r["slip"]), -float(r["avg_Fy"]), -float(r["avg_Z"])))
+    return {k: tuple(float(np.mean([row[i] for row in v])) for i in range(3)) + (len(v),) for k, v in groups.items()}
+
+
 @pytest.mark.parametrize("k,wheel", [(0, "grouser"), (1, "smooth")])
-def test_cmu_reference_means(cmu, k, wheel):
+def test_cmu_reference_means(cmu, shared_data, k, wheel):
+    """Per set point, the loader's rows average to the means taken from the raw file independently; the four
+    levels quoted in the physics reference (CMU_REF) agree with the raw file."""
     ds = cmu[wheel]
     assert len(ds) == 27 and np.all(ds.extra["slip_angle_rad"] == 0.0)
-    s = ds.summary(slip_step=0.05, load_step=None)  # load and slip are measured per trial
+    raw = _raw_cmu_means(shared_data / "cmu-3d-terramechanics" / f"all_{wheel}_data.csv")
+    vry = np.round(ds.extra["rim_speed_cmd_m_s"] * 1e3, 9)
+    assert sorted(set(vry)) == sorted(raw)
+    for v, (slip, dp, z, n) in raw.items():
+        m = vry == v
+        assert m.sum() == n == 3
+        assert np.mean(ds.slip[m]) == pytest.approx(slip, rel=1e-12, abs=1e-15)
+        assert np.mean(ds.drawbar_pull_N[m]) == pytest.approx(dp, rel=1e-12, abs=1e-12), (wheel, v)
+        assert np.mean(ds.sinkage_m[m]) * 1e3 == pytest.approx(z, rel=1e-12), (wheel, v)
     for slip, (dp, z) in CMU_REF.items():
-        j = int(np.argmin(np.abs(s["slip"] - slip)))
-        assert abs(s["slip"][j] - slip) < 0.01 and s["n_trials"][j] == 3
-        assert s["drawbar_pull_N_mean"][j] == pytest.approx(dp[k], abs=0.05), (wheel, slip)
-        assert s["sinkage_m_mean"][j] * 1e3 == pytest.approx(z[k], abs=0.2), (wheel, slip)
+        r_slip, r_dp, r_z, _ = min(raw.values(), key=lambda t: abs(t[0] - slip))
+        assert abs(r_slip - slip) < 0.01
+        assert r_dp == pytest.approx(dp[k], abs=0.05) and r_z == pytest.approx(z[k], abs=0.2), (wheel, slip)
 
 
 def test_cmu_columns_units_and_signs(cmu, shared_data):
