@@ -33,9 +33,12 @@ def sign_changes(f, a, b, n=2000):
     return [brentq(f, x0, x1) for x0, x1 in zip(grid[:-1], grid[1:]) if f(x0) * f(x1) < 0]
 
 
-def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0):
-    """Wong-Reece (Fz, Fx, T) by adaptive quadrature, from the textbook equations."""
-    n, kc, kphi = float(soil.n), float(soil.k_c), float(soil.k_phi)
+def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0, r_s=None, n=None):
+    """Wong-Reece (Fz, Fx, T) by adaptive quadrature, from the textbook equations. ``r_s``: the shear surface's
+    radius (lug_tip_shear: shear displacement and shear terms at r_s, normal stress at r); ``n``: the sinkage
+    exponent to use instead of the soil's (slip_sinkage)."""
+    r_s = r if r_s is None else r_s
+    n, kc, kphi = float(soil.n) if n is None else float(n), float(soil.k_c), float(soil.k_phi)
     c, phi, K = float(soil.cohesion), math.radians(float(soil.friction_angle_deg)), float(soil.shear_modulus)
     c1 = float(soil.theta_m_c1)
     tf = math.acos(1 - h / r)
@@ -49,15 +52,16 @@ def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0):
         return (kc / b + kphi) * r ** n * (base ** n if base > 0 else 0.0)
 
     def tau(t):
-        j = r * ((tf - t) - kap * (math.sin(tf) - math.sin(t)))
+        j = r_s * ((tf - t) - kap * (math.sin(tf) - math.sin(t)))
         return (c + sigma(t) * math.tan(phi)) * math.copysign(1 - math.exp(-abs(j) / K), j)
 
     jf = lambda t: (tf - t) - kap * (math.sin(tf) - math.sin(t))  # noqa: E731
     pts = [tm] + sign_changes(jf, tr, tf)  # shear reversal (skid): where j changes sign inside the arc
     opts = dict(epsabs=0.0, epsrel=1e-12, limit=400, points=pts)
-    fz = r * b * integrate.quad(lambda t: sigma(t) * math.cos(t) + tau(t) * math.sin(t), tr, tf, **opts)[0]
-    fx = r * b * integrate.quad(lambda t: tau(t) * math.cos(t) - sigma(t) * math.sin(t), tr, tf, **opts)[0]
-    tq = r * r * b * integrate.quad(tau, tr, tf, **opts)[0]
+    q = lambda f: integrate.quad(f, tr, tf, **opts)[0]  # noqa: E731
+    fz = b * (r * q(lambda t: sigma(t) * math.cos(t)) + r_s * q(lambda t: tau(t) * math.sin(t)))
+    fx = b * (r_s * q(lambda t: tau(t) * math.cos(t)) - r * q(lambda t: sigma(t) * math.sin(t)))
+    tq = r_s * r_s * b * q(tau)
     return fz, fx, tq
 
 
@@ -254,6 +258,69 @@ def test_base_model_ignores_c2_c3_and_grousers():
                        make_wheel(0.1, 0.05, grouser_count=18, grouser_height=0.006), 0.02, 0.4)
     for k in ("drawbar_pull", "vertical_force", "torque"):
         assert float(getattr(a, k)) == float(getattr(b, k))
+
+
+@pytest.mark.parametrize("s", [0.5, -0.4])
+def test_slip_sinkage_is_the_base_model_with_the_documented_exponent(s):
+    """slip_sinkage's documented equation, n = n0 + n1 s (s >= 0) or n0 + n2 |s| (s < 0), put into the
+    independent quadrature, against the effect at the same sinkage."""
+    soil = load_soil("lete_sand").set(slip_sinkage_n1=jnp.asarray(0.4), slip_sinkage_n2=jnp.asarray(0.25))
+    r, b, h = 0.1, 0.06, 0.02
+    f = forces_at_slip(soil, make_wheel(r, b), h, s, spec=ModelSpec(effects=("slip_sinkage",)))
+    n = float(soil.n) + (0.4 * s if s >= 0 else 0.25 * abs(s))
+    fz, fx, tq = ref_integrals(soil, r, b, h, s, n=n)
+    assert float(f.vertical_force) == pytest.approx(fz, rel=QUAD_REL)
+    assert float(f.drawbar_pull) == pytest.approx(fx, abs=QUAD_REL * abs(fz))
+    assert float(f.torque) == pytest.approx(tq, abs=QUAD_REL * abs(fz) * r)
+
+
+@pytest.mark.parametrize("name,h,k_b", [("dry_sand", 0.02, 1.0), ("clay", 0.035, 0.6)])
+def test_bulldozing_is_the_documented_resistance(name, h, k_b):
+    """R_b = k_b b D1 (c h + D2 rho g h^2 / 2), D1 = cot X + tan(X + phi), D2 = cot X + cot^2 X / cot phi,
+    X = pi/4 - phi/2 (Ishigami 2007 after Hegedus), evaluated here: the drawbar pull drops by exactly R_b at a
+    given sinkage, the vertical force and the torque do not change."""
+    soil = load_soil(name).set(bulldozing_coefficient=jnp.asarray(k_b))
+    r, b, s = 0.12, 0.08, 0.3
+    wheel = make_wheel(r, b)
+    on = forces_at_slip(soil, wheel, h, s, spec=ModelSpec(effects=("bulldozing",)))
+    off = forces_at_slip(soil, wheel, h, s)
+    phi = math.radians(float(soil.friction_angle_deg))
+    x = math.pi / 4 - phi / 2
+    d1 = 1 / math.tan(x) + math.tan(x + phi)
+    d2 = 1 / math.tan(x) + (1 / math.tan(x)) ** 2 / (1 / math.tan(phi))
+    rho_g = float(soil.density) * float(soil.gravity)
+    rb = k_b * b * d1 * (float(soil.cohesion) * h + d2 * rho_g * h * h / 2)
+    assert rb > 0.1
+    assert float(off.drawbar_pull) - float(on.drawbar_pull) == pytest.approx(rb, rel=1e-10)
+    assert float(on.vertical_force) == pytest.approx(float(off.vertical_force), rel=1e-12)
+    assert float(on.torque) == pytest.approx(float(off.torque), rel=1e-12)
+
+
+def test_smooth_wheel_with_bulldozing_skips_the_lug_quadrature():
+    """Only effects that read the lug quadrature (grouser_thrust) pay for it: bulldozing alone adds a handful
+    of operations to the base model, grouser_thrust its three lug panels."""
+    soil, wheel = load_soil("dry_sand"), make_wheel(0.1, 0.05)
+
+    def n_ops(effects):
+        f = lambda h: forces_at_slip(soil, wheel, h, 0.3, spec=ModelSpec(effects=effects)).drawbar_pull  # noqa: E731
+        return len(jax.make_jaxpr(f)(0.02).jaxpr.eqns)
+
+    base, bull, lug = n_ops(()), n_ops(("bulldozing",)), n_ops(("grouser_thrust",))
+    assert bull - base < 0.5 * (lug - base), (base, bull, lug)
+
+
+@pytest.mark.parametrize("lam,s", [(1.0, 0.4), (0.5, -0.3)])
+def test_lug_tip_shear_matches_independent_quadrature(lam, s):
+    """lug_tip_shear's documented equations (shear displacement and shear terms at r_s = r + lambda h_g, normal
+    stress at r) in the independent quadrature, against the effect on a grousered wheel."""
+    soil = load_soil("dry_sand").set(lug_shear_fraction=jnp.asarray(lam))
+    r, b, h, hg = 0.1, 0.05, 0.018, 0.008
+    f = forces_at_slip(soil, make_wheel(r, b, grouser_count=12, grouser_height=hg), h, s,
+                       spec=ModelSpec(effects=("lug_tip_shear",)))
+    fz, fx, tq = ref_integrals(soil, r, b, h, s, r_s=r + lam * hg)
+    assert float(f.vertical_force) == pytest.approx(fz, rel=QUAD_REL)
+    assert float(f.drawbar_pull) == pytest.approx(fx, abs=QUAD_REL * abs(fz))
+    assert float(f.torque) == pytest.approx(tq, abs=QUAD_REL * abs(fz) * r)
 
 
 @pytest.mark.parametrize("effect", effect_names())

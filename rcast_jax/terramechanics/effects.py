@@ -48,6 +48,7 @@ class Effect:
     arc: Callable | None = None
     forces: Callable | None = None
     shear_radius: Callable | None = None
+    uses_lugs: bool = False  # its force hook reads the lug quadrature (theta_g, weights_g, shear_mobilisation_g)
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -171,7 +172,7 @@ GROUSER_THRUST = Effect(
     source="Wong, Theory of Ground Vehicles, 4th ed. (2008), passive earth pressure and lug thrust; "
            "Irani, Bauer, Warkentin, J. Terramechanics 48(4):307-318 (2011), grouser forces on small rigid wheels",
     params=(EffectParam("grouser_efficiency", 1.0, 0.0, 5.0, "-", "k_g, 1 = the theory"),),
-    forces=_grouser_forces,
+    forces=_grouser_forces, uses_lugs=True,
 )
 
 # -------------------------------------------------------------------------------------- lug_tip_shear

@@ -82,7 +82,9 @@ class SoilForces:
 
 @pytree_dataclass
 class _Ctx:
-    """What effect hooks may read (all in the forward-travel frame; the caller mirrors for reverse)."""
+    """What effect hooks may read (all in the forward-travel frame; the caller mirrors for reverse). The lug
+    quadrature (``theta_g``, ``weights_g``, ``shear_mobilisation_g``) is None unless an enabled effect
+    ``uses_lugs``."""
 
     radius: jnp.ndarray
     width: jnp.ndarray
@@ -193,7 +195,9 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     theta_m = jnp.clip(theta_m, theta_r, theta_f)
 
     kappa = jnp.where(s >= 0.0, 1.0 - s, 1.0 / jnp.maximum(1.0 + s, _SKID_EPS))
-    lugs = any(e.forces is not None for e in enabled)
+    # the lug quadrature only where an enabled effect reads it (grouser_thrust): a smooth wheel with bulldozing
+    # alone does not pay for it
+    lugs = any(e.uses_lugs for e in enabled)
     if lugs:
         hg = wheel.grouser_height
         c_tip = (r - h) / (r + hg)
@@ -233,6 +237,7 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     j_y = r * kappa * (theta_f - theta) * jnp.abs(tan_beta)
     fy = -jnp.sign(tan_beta) * r * b * jnp.sum(weight * tau_max * (-jnp.expm1(-j_y / soil.shear_modulus)))
 
+    th_g = w_g = mob_g = None
     if lugs:
         # three panels: the buried part of a lug face changes form where the rim itself leaves the soil
         # (theta_f), a kink that a single Gauss panel would resolve only to ~1e-4; and in skid the lug-tip
@@ -243,11 +248,12 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
         th_g = jnp.concatenate([pt for pt, _ in lug_panels])
         w_g = jnp.concatenate([pw for _, pw in lug_panels])
         j_g = (r + hg) * ((theta_tip - th_g) - kappa * (jnp.sin(theta_tip) - jnp.sin(th_g)))
+        mob_g = mobilisation(j_g, soil.shear_modulus)
+    if any(e.forces is not None for e in enabled):
         ctx = _Ctx(radius=r, width=b, sinkage=h, phi=phi, cohesion=soil.cohesion,
                    unit_weight=soil.density * soil.gravity, shear_modulus=soil.shear_modulus,
-                   grouser_count=wheel.grouser_count, grouser_height=hg, kappa=kappa, slip=s, theta_f=theta_f,
-                   theta_r=theta_r, theta_g=th_g, weights_g=w_g,
-                   shear_mobilisation_g=mobilisation(j_g, soil.shear_modulus))
+                   grouser_count=wheel.grouser_count, grouser_height=wheel.grouser_height, kappa=kappa, slip=s,
+                   theta_f=theta_f, theta_r=theta_r, theta_g=th_g, weights_g=w_g, shear_mobilisation_g=mob_g)
         for e in enabled:
             if e.forces is not None:
                 dfx, dfz, dt, dfy = e.forces(ctx, p)
