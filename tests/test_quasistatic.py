@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from rcast_jax.analysis import quasistatic as qs
+from tests.optional import LazyModule
 
-scipy_optimize = pytest.importorskip("scipy.optimize")
+scipy_optimize = LazyModule("scipy.optimize")  # only the free-body references need scipy
 
 REL_TOL = 1e-8  # issue requirement: the two methods agree to 1e-8
 

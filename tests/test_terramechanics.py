@@ -21,8 +21,14 @@ from rcast_jax.terramechanics import (ModelSpec, effect_names, forces_at_slip, l
 from rcast_jax.terramechanics import bekker
 from rcast_jax.terramechanics.params import soil_from_dict
 
-integrate = pytest.importorskip("scipy.integrate")
-brentq = pytest.importorskip("scipy.optimize").brentq
+from tests.optional import LazyModule
+
+integrate = LazyModule("scipy.integrate")  # the quadrature references skip without scipy, the analytic tests run
+optimize = LazyModule("scipy.optimize")
+
+
+def brentq(*args, **kwargs):
+    return optimize.brentq(*args, **kwargs)
 
 QUAD_REL = 2e-6  # the production order vs adaptive quadrature (the requirement; measured 8.8e-9 at order 16)
 
