@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from rcast_jax.cli.main import main as rcast
+from rcast_jax.core.smath import Z975
 from rcast_jax.fitting import FitSettings, engine, fit_dataset, synthetic
 from rcast_jax.fitting.api import _predict
 from rcast_jax.fitting.data import pad, prepare
@@ -143,3 +144,27 @@ def test_real_cmu_wheels_fit(shared_data, tmp_path):
                           settings=FitSettings(starts=2, adam_max_chunks=4))
         assert np.isfinite(rep.rmse["drawbar_pull_N"]) and np.isfinite(rep.rmse["sinkage_m"])
         assert rep.rmse["torque_Nm"] is None  # the CMU files carry no torque
+
+
+def test_fit_recovers_soil_from_independent_reference_data():
+    """Not circular (issue 16): the data come from the independent float64 reference of the base model
+    (tests/references.py: scipy quadrature of the textbook integrals, brentq for the sinkage), with noise; the
+    fit through the project's model recovers the true soil: every free parameter within 3 standard deviations
+    (the 99.7 % interval; 5 parameters at 95 % would miss one by chance in ~23 % of seeds) and the residual RMSE
+    at the noise level."""
+    from tests.references import ref_dataset
+    true, init = load_soil("lete_sand"), load_soil("dry_sand")
+    ds = ref_dataset(true, 0.1, 0.06, LOADS, SLIPS, trials=2, noise=NOISE, seed=0)
+    rep = fit_dataset(ds, init, free=list(FREE), settings=FitSettings(starts=4))
+    assert rep.converged and sorted(rep.free) == sorted(FREE)
+    inside95 = 0
+    for n in FREE:  # the intervals are symmetric in the fit's own (transformed) coordinates
+        t = transform_for(n)
+        lo, hi = (float(t.inverse(v)) for v in rep.intervals[n])
+        x = float(t.inverse(float(true.get(n))))
+        mid, half95 = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        assert abs(x - mid) <= half95 * 3.0 / Z975, (n, float(true.get(n)), rep.intervals[n], rep.params[n])
+        inside95 += abs(x - mid) <= half95
+    assert inside95 >= 3, inside95
+    for q, sd in zip(("drawbar_pull_N", "torque_Nm", "sinkage_m"), NOISE):
+        assert 0.7 < rep.rmse[q] / sd < 1.3, (q, rep.rmse[q], sd)

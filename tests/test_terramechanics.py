@@ -21,54 +21,9 @@ from rcast_jax.terramechanics import (ModelSpec, effect_names, forces_at_slip, l
 from rcast_jax.terramechanics import bekker
 from rcast_jax.terramechanics.params import soil_from_dict
 
-from tests.optional import LazyModule
-
-integrate = LazyModule("scipy.integrate")  # the quadrature references skip without scipy, the analytic tests run
-optimize = LazyModule("scipy.optimize")
-
-
-def brentq(*args, **kwargs):
-    return optimize.brentq(*args, **kwargs)
+from tests.references import integrate, ref_integrals, sign_changes
 
 QUAD_REL = 2e-6  # the production order vs adaptive quadrature (the requirement; measured 8.8e-9 at order 16)
-
-
-def sign_changes(f, a, b, n=2000):
-    """Every root of f in [a, b) where it changes sign on a grid of n intervals (brentq on each)."""
-    grid = np.linspace(a, b, n + 1)[:-1]
-    return [brentq(f, x0, x1) for x0, x1 in zip(grid[:-1], grid[1:]) if f(x0) * f(x1) < 0]
-
-
-def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0, r_s=None, n=None):
-    """Wong-Reece (Fz, Fx, T) by adaptive quadrature, from the textbook equations. ``r_s``: the shear surface's
-    radius (lug_tip_shear: shear displacement and shear terms at r_s, normal stress at r); ``n``: the sinkage
-    exponent to use instead of the soil's (slip_sinkage)."""
-    r_s = r if r_s is None else r_s
-    n, kc, kphi = float(soil.n) if n is None else float(n), float(soil.k_c), float(soil.k_phi)
-    c, phi, K = float(soil.cohesion), math.radians(float(soil.friction_angle_deg)), float(soil.shear_modulus)
-    c1 = float(soil.theta_m_c1)
-    tf = math.acos(1 - h / r)
-    tm = min(max((c1 + c2 * s) * tf, -c3 * tf), tf)
-    tr = -c3 * tf
-    kap = (1 - s) if s >= 0 else 1 / max(1 + s, 1e-2)
-
-    def sigma(t):
-        te = t if t >= tm else tf - (t - tr) * (tf - tm) / (tm - tr)
-        base = math.cos(te) - math.cos(tf)
-        return (kc / b + kphi) * r ** n * (base ** n if base > 0 else 0.0)
-
-    def tau(t):
-        j = r_s * ((tf - t) - kap * (math.sin(tf) - math.sin(t)))
-        return (c + sigma(t) * math.tan(phi)) * math.copysign(1 - math.exp(-abs(j) / K), j)
-
-    jf = lambda t: (tf - t) - kap * (math.sin(tf) - math.sin(t))  # noqa: E731
-    pts = [tm] + sign_changes(jf, tr, tf)  # shear reversal (skid): where j changes sign inside the arc
-    opts = dict(epsabs=0.0, epsrel=1e-12, limit=400, points=pts)
-    q = lambda f: integrate.quad(f, tr, tf, **opts)[0]  # noqa: E731
-    fz = b * (r * q(lambda t: sigma(t) * math.cos(t)) + r_s * q(lambda t: tau(t) * math.sin(t)))
-    fx = b * (r_s * q(lambda t: tau(t) * math.cos(t)) - r * q(lambda t: sigma(t) * math.sin(t)))
-    tq = r_s * r_s * b * q(tau)
-    return fz, fx, tq
 
 
 CASES = [("dry_sand", 0.098, 0.0508, 0.02, 0.3), ("lete_sand", 0.2, 0.15, 0.015, 0.6),
