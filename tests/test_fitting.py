@@ -3,6 +3,7 @@ the CLI report, real data."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -16,10 +17,11 @@ from rcast_jax.fitting.api import _predict
 from rcast_jax.fitting.data import pad, prepare
 from rcast_jax.fitting.models import SteadyModel
 from rcast_jax.fitting.space import Space, transform_for
-from rcast_jax.terramechanics import load_soil, make_wheel
+from rcast_jax.terramechanics import ModelSpec, load_soil, make_wheel
 from rcast_jax.wheeldata import write_csv
 
 RANK_PROMOTION = "allow"  # the dynamic path steps MJX
+REPO = Path(__file__).resolve().parents[1]
 FREE = ("n", "k_phi", "cohesion", "friction_angle_deg", "shear_modulus")
 LOADS, SLIPS = [20.0, 40.0, 80.0], [0.05, 0.1, 0.2, 0.3, 0.45, 0.6, 0.75]
 NOISE = synthetic.DEFAULT_NOISE
@@ -94,11 +96,19 @@ def test_dynamic_and_steady_fits_agree():
 
 def test_fit_soil_cli_report(tmp_path):
     true = load_soil("hit_lss1")
+    # made with the model the fit uses (grouser_thrust on: the true grouser_efficiency is the soil's value)
     ds = synthetic.make_dataset(true, [("w", make_wheel(0.15, 0.1, 12, 0.008))], [40.0, 90.0], [0.1, 0.5],
-                                trials=2, seed=1, noise=(0.5, 0.05, 0.0005))
+                                trials=2, seed=1, noise=(0.5, 0.05, 0.0005), spec=ModelSpec(effects=("grouser_thrust",)))
     csv = write_csv(tmp_path / "data.csv", ds)
     out = tmp_path / "fit"
-    code = rcast(["fit-soil", str(csv), "--soil-init", "dry_sand", "--free", "k_phi,friction_angle_deg,cohesion",
+    # the start: the true soil with the free parameters moved away (the fixed ones must be right for a recovery)
+    init = (REPO / "configs" / "soils" / "hit_lss1.toml").read_text()
+    init = init.replace("k_phi = 2407400.0", "k_phi = 5000000.0").replace("cohesion = 250.0", "cohesion = 900.0") \
+        .replace("friction_angle_deg = 31.9", "friction_angle_deg = 27.0")
+    assert init.count("5000000.0") == 1 and "27.0" in init and "900.0" in init
+    (tmp_path / "init.toml").write_text(init)
+    code = rcast(["fit-soil", str(csv), "--soil-init", str(tmp_path / "init.toml"),
+                  "--free", "k_phi,friction_angle_deg,cohesion",
                   "--effects", "grouser_thrust", "--starts", "1", "--bootstrap", "3", "--out", str(out)])
     assert code == 0
     rep = json.loads((out / "fit.json").read_text())
@@ -109,6 +119,12 @@ def test_fit_soil_cli_report(tmp_path):
     assert set(rep["free"]) == {"k_phi", "friction_angle_deg", "cohesion", "grouser_efficiency"}
     assert set(rep["bootstrap_intervals"]) == set(rep["free"])
     assert (out / "fit.png").stat().st_size > 20_000
+    # the fit recovers the soil the data were made with (3 sd in the fit's own coordinates, as above)
+    for n in rep["free"]:
+        t = transform_for(n)
+        lo, hi = (float(t.inverse(v)) for v in rep["intervals"][n])
+        x = float(t.inverse(float(true.get(n))))
+        assert abs(x - 0.5 * (lo + hi)) <= 0.5 * (hi - lo) * 3.0 / Z975, (n, float(true.get(n)), rep["intervals"][n])
 
 
 def test_fit_many_pads_uneven_data_sets():
