@@ -1,5 +1,6 @@
 """Discovery on data where an effect is hidden: every registry effect alone, none, two together, and data
-from a model form different from ours. All data sets of a test go through one batched discovery."""
+from model forms different from ours (tests/alt_models.py: CI one set of noise seeds, extended another).
+All data sets of a test go through one batched discovery."""
 from __future__ import annotations
 
 import json
@@ -28,17 +29,17 @@ def _hidden(seed):
     return out
 
 
-def _other_forms():
+def _other_forms(seed0=7):
     """Data from Coulomb's lug pressure, Pavlov's bulldozing form and shear at the lug tips, all with the
-    trapezoid rule; and the trapezoid rule alone (another quadrature, no effect)."""
+    trapezoid rule; and the trapezoid rule alone (another quadrature, no effect). ``seed0``: noise seeds."""
     wheels = [("smooth", 0.1, 0.06, 0, 0.0), ("g12", 0.1, 0.06, 12, 0.008)]
     noise = synthetic.DEFAULT_NOISE
-    return [(("grouser_thrust",), alt_models.dataset(load_soil("lete_sand"), wheels, LOADS, SLIPS, 2, 7, noise,
+    return [(("grouser_thrust",), alt_models.dataset(load_soil("lete_sand"), wheels, LOADS, SLIPS, 2, seed0, noise,
                                                      coulomb_lugs=True)),
-            (("bulldozing",), alt_models.dataset(load_soil("hit_lss1"), wheels, LOADS, SLIPS, 2, 8, noise,
+            (("bulldozing",), alt_models.dataset(load_soil("hit_lss1"), wheels, LOADS, SLIPS, 2, seed0 + 1, noise,
                                                  bulldozing=True)),
-            ((), alt_models.dataset(load_soil("dry_sand"), wheels, LOADS, SLIPS, 2, 9, noise)),
-            (("lug_tip_shear",), alt_models.dataset(load_soil("lete_sand"), wheels, LOADS, SLIPS, 2, 10, noise,
+            ((), alt_models.dataset(load_soil("dry_sand"), wheels, LOADS, SLIPS, 2, seed0 + 2, noise)),
+            (("lug_tip_shear",), alt_models.dataset(load_soil("lete_sand"), wheels, LOADS, SLIPS, 2, seed0 + 3, noise,
                                                     lug_tip_shear=True))]
 
 
@@ -70,6 +71,21 @@ def test_hidden_effects_are_named_exactly_and_reported(tmp_path):
     html = (out / "report.html").read_text()
     assert "data:image/png;base64," in html and "Discovery report" in html
     assert (out / "report.md").exists()
+
+
+@pytest.mark.slow
+def test_other_authors_forms_name_the_right_effect_and_base_only_names_none():
+    """CI: data not made by our force code (tests/alt_models.py, numpy, trapezoid rule): Coulomb's lug
+    pressure -> grouser_thrust, Pavlov's bulldozing -> bulldozing, shear at the lug tips -> lug_tip_shear,
+    and the base model alone in the other quadrature -> nothing. Noise seeds other than the extended
+    test's; 4 data sets in one batch (~2.5 minutes on one core)."""
+    other = _other_forms(107)
+    res = discover_many([d for _, d in other], load_soil("dry_sand"))
+    for (case, _), r in zip(other, res):
+        assert r.selected_effects == list(case), (case, [(c["name"], c["reasons"]) for c in r.candidates])
+        if case:
+            assert r.gap_after < r.gap_before, (case, r.gap_before, r.gap_after)
+        assert r.numerics["ok"], (case, r.numerics)
 
 
 @pytest.mark.extended
