@@ -23,7 +23,8 @@ from rcast_jax.terramechanics.params import soil_from_dict
 
 from tests.references import integrate, ref_integrals, sign_changes
 
-QUAD_REL = 2e-6  # the production order vs adaptive quadrature (the requirement; measured 8.8e-9 at order 16)
+QUAD_REL = 2e-6  # the production order vs adaptive quadrature (the requirement; measured at order 16: 8.8e-9 on
+#                  CASES, 2.1e-7 in skid with K = 1e-4 m)
 
 
 CASES = [("dry_sand", 0.098, 0.0508, 0.02, 0.3), ("lete_sand", 0.2, 0.15, 0.015, 0.6),
