@@ -267,6 +267,33 @@ def test_cmu_columns_units_and_signs(cmu, shared_data):
         load_cmu(shared_data / "cmu-3d-terramechanics" / "all_grouser_data.csv", "smooth")
 
 
+def test_cmu_slip_levels_follow_the_measured_slip(cmu):
+    """``summary(slip_step=0.05, load_step=None)`` groups the CMU trials by measured slip. Every commanded
+    set point (Vry) is one level except the grousered wheel's Vry = 12 mm/s: its rim ran at 12.0 mm/s in one
+    trial (slip 0.168) and at 13.0 mm/s in the other two (0.230, 0.232; the smooth wheel's three too), and
+    that trial pulls and sinks less, so it is another operating point, not scatter of one. The fitting's own
+    slip levels (gap clustering) make the same partition."""
+    from rcast_jax.fitting.data import slip_levels
+    for wheel, ds in cmu.items():
+        vry = np.round(ds.extra["rim_speed_cmd_m_s"] * 1e3, 9)
+        groups = ds.groups(slip_step=0.05, load_step=None)
+        assert all(len(set(vry[i])) == 1 for _, i in groups)  # a level never mixes set points
+        levels_of = {v: sum(bool(np.any(vry[i] == v)) for _, i in groups) for v in set(vry)}
+        assert {v for v, n in levels_of.items() if n > 1} == ({12.0} if wheel == "grouser" else set()), wheel
+        lv = slip_levels(ds)
+        assert sorted(tuple(i) for _, i in groups) == sorted(tuple(np.flatnonzero(lv.index == k))
+                                                             for k in range(len(lv)))
+        sm = ds.summary(slip_step=0.05, load_step=None)
+        assert len(sm["slip"]) == len(groups) == (10 if wheel == "grouser" else 9)
+    g = cmu["grouser"]
+    m = np.flatnonzero(np.round(g.extra["rim_speed_cmd_m_s"] * 1e3, 9) == 12.0)
+    m = m[np.argsort(g.slip[m])]
+    assert g.slip[m[0]] == pytest.approx(0.168, abs=1e-3) and np.all(np.abs(g.slip[m[1:]] - 0.231) < 2e-3)
+    assert np.all(g.drawbar_pull_N[m[0]] < g.drawbar_pull_N[m[1:]]) and np.all(g.sinkage_m[m[0]] < g.sinkage_m[m[1:]])
+    sm = g.summary(slip_step=0.05, load_step=None)
+    assert list(sm["n_trials"][np.isin(sm["slip"], [0.15, 0.25])]) == [1, 2]
+
+
 def test_roverdevkit_loader(shared_data):
     p = shared_data / "roverdevkit-digitised" / "validation_single_wheel_experiments.csv"
     ds = load_roverdevkit(p)

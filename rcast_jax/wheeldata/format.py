@@ -218,9 +218,11 @@ class WheelDataset:
 
         key = (wheel_id, vertical_load_N rounded to ``load_step`` [N], slip rounded to ``slip_step``);
         the defaults (0.1 N, 1e-3) group trials at nominal set points. For data with a *measured*
-        per-trial load and slip (CMU testbed: the load varies 19-28 N and slip by +-0.005 between
-        repetitions of one set point) pass ``load_step=None`` (key load is then ``None``: load not
-        used) and a coarser ``slip_step`` such as 0.05. ``indices`` is an int array into this dataset.
+        per-trial load and slip (CMU testbed: the load varies 18-28 N, and slip by less than 0.01 between
+        repetitions of one set point but for one trial that ran at another slip, see ``load_cmu``) pass
+        ``load_step=None`` (key load is then ``None``: load not used) and a coarser ``slip_step`` such
+        as 0.05. Levels follow the measured slip, not the commanded set point. ``indices`` is an int
+        array into this dataset.
         """
         if not slip_step > 0:
             raise ValueError(f"slip_step must be > 0, got {slip_step}")

@@ -138,7 +138,10 @@ def load_cmu(path: str | Path, wheel: str, slip_angle_zero_only: bool = True,
     * ``torque_Nm`` = NaN: the CSV carries no wheel torque.
     * ``slip`` = ``slip`` = (avg_Vry - 10) / max(10, avg_Vry) from the *measured* rim speed (Vry = 0 ->
       -1), so repetitions of one set point differ by a few 1e-3; group with
-      ``ds.groups(slip_step=0.05, load_step=None)`` (the load is measured per trial too).
+      ``ds.groups(slip_step=0.05, load_step=None)`` (the load is measured per trial too). One exception,
+      kept as its own level by that grouping and by the fitting's slip levels: at the grousered wheel's
+      Vry = 12 mm/s one trial's rim ran at 12.0 mm/s (slip 0.168), the other two at 13.0 mm/s (0.230,
+      0.232, as all three of the smooth wheel), and that trial pulls and sinks less.
     * ``trial`` = ``trial_num``: repetition index of that (Vry, beta) *on one test day*, so it is not
       unique within a slip level; ``record_index`` (extra) is the unique 0-based row of the source file.
 
