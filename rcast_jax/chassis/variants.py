@@ -87,10 +87,15 @@ def check_range(s: Setter, lo: float, hi: float, source: str) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class VariantSpace:
-    """The swept fields ``names`` of a base config ``base`` (hashable: a static argument of jitted code)."""
+    """The swept fields ``names`` of a base config ``base`` (hashable: a static argument of jitted code).
+
+    ``relax_integers``: integer fields (the grouser count) take the row's value unrounded, a continuous
+    relaxation for the optimiser's gradients (the force model reads the count as a real number); designs
+    are rounded and re-evaluated before they are reported."""
 
     base: object
     names: tuple[str, ...] = ()
+    relax_integers: bool = False
 
     @functools.cached_property
     def setters(self) -> tuple[Setter, ...]:
@@ -116,7 +121,7 @@ class VariantSpace:
     # ------------------------------------------------------------------ one row (vmap over rows for a batch)
     def _value(self, row, s: Setter, i: int):
         v = row[i]
-        return jnp.round(v) if s.integer else v
+        return jnp.round(v) if s.integer and not self.relax_integers else v
 
     def params(self, row):
         """Family parameters (pytree of arrays) of one row."""

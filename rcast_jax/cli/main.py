@@ -10,11 +10,11 @@ from rcast_jax.core.errors import ConfigError, DataError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from rcast_jax.cli import bench, data, demo, discover, fit, gui, sweep, testbed, validate
+    from rcast_jax.cli import bench, data, demo, discover, fit, gui, optimize, sweep, testbed, validate
 
     p = argparse.ArgumentParser(prog="rcast", description="rcast-jax: rover mobility simulation (MJX + JAX)")
     sub = p.add_subparsers(dest="command", required=True)
-    for mod in (demo, validate, testbed, fit, data, discover, sweep, gui, bench):
+    for mod in (demo, validate, testbed, fit, data, discover, sweep, optimize, gui, bench):
         mod.register(sub)
     return p
 

@@ -145,8 +145,8 @@ def write_report(sweep_dir, out, top: int = 10):
     meta = manifest.get("provenance")
     figs = [_pareto_figure(objv, layer, objectives, out / "pareto.png", meta)]
     soils = list(dict.fromkeys(t["soil"]))
-    soil_obj = next(((c, s) for c, s in objectives if c.split(".")[0] not in ("step_climb", "tipover", "mass_kg")
-                     and c != "mass_kg"), None)
+    from rcast_jax.scenarios.arrays import SOIL_SCENARIOS
+    soil_obj = next(((c, s) for c, s in objectives if c.split(".")[0] in SOIL_SCENARIOS), None)
     soil_rows, corr_rows = [], []
     if soil_obj and len(soils) > 1:
         col, sense = soil_obj
@@ -215,17 +215,15 @@ def write_report(sweep_dir, out, top: int = 10):
 
 
 def _variant_toml(spec, table, vid: int) -> str:
+    """The chassis TOML of a variant (reads back to the same config with any command's chassis argument)."""
     from rcast_jax.chassis import load_chassis
+    from rcast_jax.chassis.tomlio import config_toml
     from rcast_jax.design.sweepfile import apply
     cfg = load_chassis(spec["chassis"])
     j = np.flatnonzero(table["variant_id"] == vid)[0]
     var = apply(cfg, [tuple(p) for p in spec["parameters"]], [float(table[p[0]][j]) for p in spec["parameters"]])
-    lines = [f"# variant {vid} of sweep {spec['name']} (base {spec['chassis']})"]
-    for k, v in var.__dict__.items():
-        if k in ("source",):
-            continue
-        lines.append(f"{k} = {json.dumps(v) if not isinstance(v, tuple) else json.dumps(list(v))}")
-    return "\n".join(lines)
+    return config_toml(var.replace(name=f"{spec['name']}_v{vid}"),
+                       f"variant {vid} of sweep {spec['name']} (base {spec['chassis']}); SI units")
 
 
 def _pareto_figure(objv, layer, objectives, path, meta):

@@ -22,6 +22,13 @@
     [ranking]
     objectives = ["step_climb.max_step_over_diameter:max", "flat_drive.speed_m_s:max", "mass_kg:min"]
 
+    [optimize]                         # rcast optimize only (a sweep ignores it): see rcast_jax.design.optimize
+    objective = "drawbar_pull.drawbar_pull_over_weight:max"   # one column (soil columns: mean over the soils)
+    constraints = ["step_quasistatic.mu_needed <= 0.6", "tipover.tipover_min_deg >= 30"]
+    starts = 16                        # optimised at once, from Sobol points of the space
+    steps = 40
+    [optimize.weights]                 # instead of objective: maximise sum(weight * column)
+
 Everything is checked before any compute starts; errors name the file, key and allowed values.
 """
 from __future__ import annotations
@@ -29,6 +36,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import re
 from pathlib import Path
 
 from rcast_jax.chassis.variants import check_range, setter
@@ -37,6 +45,32 @@ from rcast_jax.core.tomlcfg import read_toml
 from rcast_jax.scenarios.arrays import ARRAY_SCENARIOS as SWEEP_SCENARIOS
 
 SAMPLINGS = ("grid", "random", "lhs", "sobol")
+OPTIMIZERS = ("adam", "sgd")
+# scenarios whose metrics carry gradients (rollouts on soft soil, static analyses); the dynamic step climb and
+# the slope grid's largest angle are step functions of the design: they check optimised designs instead
+DIFFERENTIABLE = ("flat_drive", "drawbar_pull", "tipover", "step_quasistatic")
+_CONSTRAINT = re.compile(r"^\s*([A-Za-z_][\w.]*)\s*(<=|>=)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
+
+
+@dataclasses.dataclass(frozen=True)
+class OptimizeSpec:
+    """The ``[optimize]`` table: maximise sum(weight * column) subject to ``column <= / >= bound``."""
+
+    objective: tuple     # ((column, weight), ...)
+    constraints: tuple   # ((column, "<=" | ">=", bound, scale), ...)
+    starts: int
+    steps: int
+    optimizer: str
+    learning_rate: float  # step size in units of each parameter's range
+    screen: int          # Sobol points evaluated (forward) to choose the starts; 0: the first valid points
+    penalty: float       # augmented-Lagrangian penalty rho (constraints scaled by their bounds)
+    keep: int            # best designs written (chassis TOML each)
+
+    def columns(self) -> tuple:
+        return tuple(dict.fromkeys([c for c, _ in self.objective] + [c[0] for c in self.constraints]))
+
+    def scenarios(self) -> tuple:
+        return tuple(dict.fromkeys(c.split(".")[0] for c in self.columns() if "." in c))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,11 +88,20 @@ class SweepSpec:
     grid_levels: tuple
     scenario_params: dict
     objectives: tuple          # ((column, 'max'|'min'), ...)
+    optimize: OptimizeSpec | None = None  # the [optimize] table (rcast optimize); not part of the sweep's hash
 
     def to_json(self) -> dict:
+        """The sweep's identity (the [optimize] table excluded: a sweep ignores it)."""
         d = dataclasses.asdict(self)
         d.pop("source")
+        d.pop("optimize")
         return d
+
+    def optimize_json(self) -> dict:
+        return {"sweep": self.to_json(), "optimize": dataclasses.asdict(self.optimize) if self.optimize else None}
+
+    def optimize_hash(self) -> str:
+        return hashlib.sha256(json.dumps(self.optimize_json(), sort_keys=True).encode()).hexdigest()[:16]
 
     def config_hash(self) -> str:
         return hashlib.sha256(json.dumps(self.to_json(), sort_keys=True).encode()).hexdigest()[:16]
@@ -126,10 +169,64 @@ def load_sweep(path: str | Path) -> SweepSpec:
                               "e.g. 'step_climb.max_step_over_diameter:max'")
         objectives.append((col, sense))
     rt.finish()
+    opt = _read_optimize(t.table("optimize", required=False), src, scenarios) if t.has("optimize") else None
     t.finish()
     return SweepSpec(name=name, source=src, chassis=chassis, samples=samples, sampling=sampling, seed=seed,
                      shard_size=shard, soils=tuple(soils), scenarios=tuple(scenarios), parameters=tuple(params),
-                     grid_levels=levels, scenario_params=sparams, objectives=tuple(objectives))
+                     grid_levels=levels, scenario_params=sparams, objectives=tuple(objectives), optimize=opt)
+
+
+def _check_column(src: str, key: str, col: str, scenarios) -> None:
+    if col == "mass_kg":
+        return
+    sc = col.split(".")[0]
+    if "." not in col or sc not in scenarios:
+        raise ConfigError(src, key, f"column {col!r} is not 'mass_kg' or SCENARIO.METRIC of a scenario of this file",
+                          f"mass_kg or a metric of {', '.join(scenarios)}")
+    if sc not in DIFFERENTIABLE:
+        raise ConfigError(src, key, f"column {col!r}: scenario '{sc}' is not differentiable (rigid impacts or a grid "
+                          "of trials); it checks the optimised designs instead (the step objective is "
+                          "step_quasistatic.mu_needed)", f"columns of {', '.join(DIFFERENTIABLE)}")
+
+
+def _read_optimize(ot, src: str, scenarios) -> OptimizeSpec:
+    wt = ot.table("weights", required=False)
+    weights = [(k, wt.number(k)) for k in list(wt._data)]
+    wt.finish()
+    if ot.has("objective") == bool(weights):
+        raise ConfigError(src, "optimize.objective", "needs exactly one of objective = 'COLUMN:max|min' or an "
+                          "[optimize.weights] table", "one of them")
+    if ot.has("objective"):
+        item = ot.string("objective")
+        col, _, sense = item.rpartition(":")
+        if sense not in ("max", "min") or not col:
+            raise ConfigError(src, "optimize.objective", f"= {item!r} is not COLUMN:max or COLUMN:min",
+                              "e.g. 'drawbar_pull.drawbar_pull_over_weight:max'")
+        weights = [(col, 1.0 if sense == "max" else -1.0)]
+    for col, _ in weights:
+        _check_column(src, "optimize.objective" if ot.has("objective") else f"optimize.weights.{col}", col, scenarios)
+    cons = []
+    for item in ot.strings("constraints", default=()):
+        m = _CONSTRAINT.match(item)
+        if not m:
+            raise ConfigError(src, "optimize.constraints", f"entry {item!r} is not 'COLUMN <= BOUND' or 'COLUMN >= BOUND'",
+                              "e.g. 'tipover.tipover_min_deg >= 30'")
+        col, op, bound = m.group(1), m.group(2), float(m.group(3))
+        _check_column(src, "optimize.constraints", col, scenarios)
+        cons.append((col, op, bound, abs(bound) if bound != 0.0 else 1.0))
+    spec = OptimizeSpec(objective=tuple(weights), constraints=tuple(cons),
+                        starts=ot.integer("starts", default=16, ge=1, le=100_000),
+                        steps=ot.integer("steps", default=40, ge=1, le=100_000),
+                        optimizer=ot.string("optimizer", default="adam", choices=OPTIMIZERS),
+                        learning_rate=ot.number("learning_rate", default=0.05, gt=0.0, le=1.0),
+                        screen=ot.integer("screen", default=0, ge=0, le=10_000_000),
+                        penalty=ot.number("penalty", default=10.0, gt=0.0),
+                        keep=ot.integer("keep", default=5, ge=1, le=1000))
+    ot.finish()
+    if spec.screen and spec.screen < spec.starts:
+        raise ConfigError(src, "optimize.screen", f"= {spec.screen} is fewer than the {spec.starts} starts",
+                          f"0 or >= starts = {spec.starts}")
+    return spec
 
 
 def _default_objectives(scenarios) -> tuple:

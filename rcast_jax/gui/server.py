@@ -42,6 +42,8 @@ from urllib.parse import urlparse
 
 import numpy as np
 
+from rcast_jax.chassis.tomlio import to_toml
+from rcast_jax.chassis.tomlio import toml_value as _toml_value
 from rcast_jax.core.errors import ConfigError, DataError
 
 log = logging.getLogger("rcast_jax.gui")
@@ -183,37 +185,6 @@ def chassis_form(cfg) -> dict:
 def chassis_names() -> list[str]:
     from rcast_jax.chassis import families
     return sorted(p.stem for p in (families.config_dir() / "chassis").glob("*.toml"))
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
-    if isinstance(v, str):
-        return json.dumps(v)  # a TOML basic string
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-def to_toml(data: dict, header: str = "") -> str:
-    """TOML text of a dict of scalars, arrays and (nested) tables."""
-    lines = [f"# {h}" for h in header.splitlines()] if header else []
-
-    def table(d: dict, prefix: str):
-        for k, v in d.items():
-            if not isinstance(v, dict):
-                lines.append(f"{k} = {_toml_value(v)}")
-        for k, v in d.items():
-            if isinstance(v, dict):
-                lines.extend(["", f"[{prefix}{k}]"])
-                table(v, f"{prefix}{k}.")
-
-    table(data, "")
-    return "\n".join(lines) + "\n"
 
 
 @dataclasses.dataclass

@@ -35,7 +35,8 @@ from rcast_jax.scenarios.rover_runs import FLAGS, Env, env_rollout
 from rcast_jax.terrain.profile import FAR, ProfileTerrain
 from rcast_jax.terramechanics import Wheel
 
-ARRAY_SCENARIOS = ("step_climb", "flat_drive", "drawbar_pull", "slope_climb", "tipover")
+ARRAY_SCENARIOS = ("step_climb", "flat_drive", "drawbar_pull", "slope_climb", "tipover", "step_quasistatic")
+STATIC_SCENARIOS = ("tipover", "step_quasistatic")  # no rollout
 SOIL_SCENARIOS = ("flat_drive", "drawbar_pull", "slope_climb")
 
 
@@ -51,6 +52,9 @@ class Plan:
     def make(space: VariantSpace, scenario: str, params: dict) -> "Plan":
         if scenario not in ARRAY_SCENARIOS:
             raise ValueError(f"scenario {scenario!r} has no array path; known: {', '.join(ARRAY_SCENARIOS)}")
+        if scenario == "step_quasistatic" and space.base.family != "rocker_bogie":
+            raise ValueError(f"scenario 'step_quasistatic' has an array path for the rocker_bogie family only, "
+                             f"not {space.base.family!r}")
         return Plan(space, scenario, tuple(sorted((k, float(v)) for k, v in params.items())))
 
     @property
@@ -73,7 +77,7 @@ class Plan:
 
     def steps_per_variant(self, n_soils: int) -> int:
         """Simulated env-steps per variant (for progress and throughput figures)."""
-        if self.scenario == "tipover":
+        if self.scenario in STATIC_SCENARIOS:
             return 0
         n = int(round(self.settings.duration / self.settings.dt))
         if self.scenario == "step_climb":
@@ -186,6 +190,8 @@ def run_stage(plan: Plan, rows, soils=None) -> dict:
     vs = build_variants(plan.space, rows)
     if plan.scenario == "tipover":
         out = _tipover(plan, vs)
+    elif plan.scenario == "step_quasistatic":
+        out = _step_quasistatic(plan, vs)
     elif plan.scenario == "step_climb":
         out = _step_climb(plan, vs)
     else:
@@ -319,6 +325,14 @@ def _tipover(plan: Plan, vs: Variant) -> dict:
 
     m = jax.vmap(one)(vs)
     return _nan_flagged(m, jnp.zeros_like(vs.code), vs.code)
+
+
+def _step_quasistatic(plan: Plan, vs: Variant) -> dict:
+    """Friction needed to climb a step (:func:`rcast_jax.analysis.quasistatic_xp.step_climb_mu_needed`)."""
+    from rcast_jax.analysis.quasistatic_xp import step_climb_mu_needed
+    h, n = plan.p["height_m"], int(plan.p["points"])
+    mu = jax.vmap(lambda p, g: step_climb_mu_needed(p, g, jnp.asarray(h, g.dtype), n))(vs.params, vs.gravity)
+    return _nan_flagged({"mu_needed": mu}, jnp.zeros_like(vs.code), vs.code)
 
 
 def flag_text(codes) -> np.ndarray:

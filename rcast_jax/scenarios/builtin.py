@@ -192,6 +192,24 @@ def _step_climb() -> Scenario:
 
 
 @register
+def _step_quasistatic() -> Scenario:
+    def run(cfg, soil, p, progress):
+        from rcast_jax.scenarios import mobility
+        if progress:
+            progress(1, 1)
+        mu = mobility.step_climb_mu_needed(cfg, p["height_m"], int(p["points"]))
+        return ScenarioResult(metrics={"mu_needed": mu}, series={"t": np.zeros(1)})
+
+    return Scenario(name="step_quasistatic", title="Friction needed to climb a step (quasi-static)",
+                    description="The friction coefficient the wheels need to lift the front wheels up a step of the "
+                                "given height: the max over the climb of the quasi-static equilibrium's mu (smooth in "
+                                "the geometry: the optimiser's step objective; the dynamic step climb checks designs).",
+                    params=(Param("height_m", 0.2, 0.005, 2.0, "m", "step height"),
+                            Param("points", 40, 2, 400, "-", "positions of the front wheel along the climb")),
+                    needs_soil=False, runner=run)
+
+
+@register
 def _tipover() -> Scenario:
     def run(cfg, soil, p, progress):
         from rcast_jax.scenarios import mobility
