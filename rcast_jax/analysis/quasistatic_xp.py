@@ -65,13 +65,13 @@ def _system(p, gravity, pitch, bogie, alphas):
     on_bogie = jnp.asarray([0.0, 0.0, 0.0, 1.0, 1.0, 1.0], dtype=mass.dtype)
     w = jnp.stack([jnp.zeros_like(mass), -mass * gravity], axis=-1)  # (6, 2)
     grav = jnp.stack([jnp.sum(w[:, 0]), jnp.sum(w[:, 1]), jnp.sum(_cross(pos, w)),
-                      jnp.sum(on_bogie * _cross(pos - pivot_b, w))])
+                      jnp.sum(on_bogie * _cross(pos - pivot_b[None, :], w))])
     return contacts, pivot_b, n, t, grav
 
 
 def _matrix(mu, contacts, pivot_b, n, t, grav):
     e = n + mu * t  # (3, 2)
-    bogie_rows = _cross(contacts - pivot_b, e) * jnp.asarray([0.0, 1.0, 1.0], dtype=e.dtype)
+    bogie_rows = _cross(contacts - pivot_b[None, :], e) * jnp.asarray([0.0, 1.0, 1.0], dtype=e.dtype)
     cols = jnp.stack([e[:, 0], e[:, 1], _cross(contacts, e), bogie_rows])  # (4, 3)
     return jnp.concatenate([cols, grav[:, None]], axis=1)
 

@@ -112,9 +112,9 @@ def terms(problem: Problem, rows, soils):
 def _loss(problem, u, lam, rho, jscale, lo, hi, soils):
     """Augmented Lagrangian (PHR) summed over the starts, with per-start terms as aux."""
     import jax.numpy as jnp
-    rows = lo + (hi - lo) * u
+    rows = lo[None, :] + (hi - lo)[None, :] * u
     j, g, cols = terms(problem, rows, soils)
-    pen = jnp.sum((jnp.maximum(0.0, lam + rho * g) ** 2 - lam ** 2) / (2.0 * rho), axis=-1)
+    pen = jnp.sum((jnp.maximum(0.0, lam + rho * g) ** 2 - lam ** 2) / (2.0 * rho), axis=-1)  # PHR
     per = -j / jscale + pen
     return jnp.sum(jnp.where(jnp.isfinite(per), per, 0.0)), (j, g, cols, per)
 
@@ -194,9 +194,14 @@ class _State:
         os.replace(tmp, self.path)
 
 
-def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir: str | Path | None = None) -> dict:
+def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir: str | Path | None = None,
+                 initial: np.ndarray | None = None, max_steps: int | None = None) -> dict:
     """Run (or resume) the optimisation of ``spec.optimize``; writes ``optimize.json``, ``designs/*.toml``
-    and the report under ``out``; returns the summary (the content of optimize.json)."""
+    and the report under ``out``; returns the summary (the content of optimize.json).
+
+    ``initial``: (starts, parameters) starting points in the unit cube instead of the Sobol points (no
+    screen); ``max_steps``: stop after this many steps of this call (the state is kept: run again to
+    resume); the summary then says ``complete: False``."""
     import jax
     import optax
 
@@ -229,7 +234,8 @@ def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir:
     key = spec.optimize_hash()
     state = _State(out / "state.npz")
     saved = state.load(key)
-    opt = optax.adam(o.learning_rate) if o.optimizer == "adam" else optax.sgd(o.learning_rate)
+    lr = o.learning_rate if o.schedule == "constant" else optax.cosine_decay_schedule(o.learning_rate, o.steps)
+    opt = optax.adam(lr) if o.optimizer == "adam" else optax.sgd(lr)
     n_c = len(o.constraints)
     if saved is None:
         if o.screen:
@@ -237,11 +243,11 @@ def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir:
             j0, g0, _ = forward(lo + (hi - lo) * cand)
             score = np.where(np.isfinite(j0), j0, -np.inf) / max(np.nanmean(np.abs(j0)), 1e-12) - o.penalty * np.sum(
                 np.maximum(np.nan_to_num(g0, nan=1e3), 0.0) ** 2, axis=-1)
-            u = cand[np.argsort(-score, kind="stable")[: o.starts]]
-            jscale = float(max(np.nanmean(np.abs(j0)), 1e-12))
+            pick = np.argsort(-score, kind="stable")[: o.starts]
+            u, jscale = cand[pick], _scale(j0[pick])
         else:
-            u = starting_points(spec, pe, lo, hi, o.starts, progs["codes"])
-            jscale = 0.0  # from the first gradient evaluation
+            u = initial if initial is not None else starting_points(spec, pe, lo, hi, o.starts, progs["codes"])
+            jscale = None  # from the first gradient evaluation (1 for that step)
         lam = np.zeros((o.starts, n_c))
         hist = {k: np.zeros((0, o.starts)) for k in ("j", "violation", "grad_norm", "loss")}
         best_j, best_u = np.full(o.starts, -np.inf), u.copy()
@@ -249,7 +255,7 @@ def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir:
         t_grad = []
         screen_rows = cost["forward_rows"]
     else:
-        u, lam, jscale = saved["u"], saved["lam"], float(saved["jscale"])
+        u, lam, jscale = saved["u"], saved["lam"], saved["jscale"]
         hist = {k: saved[f"hist_{k}"] for k in ("j", "violation", "grad_norm", "loss")}
         best_j, best_u, step0 = saved["best_j"], saved["best_u"], int(saved["step"])
         leaves = [saved[f"opt_{i}"] for i in range(int(saved["n_leaves"]))]
@@ -262,15 +268,16 @@ def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir:
     opt_state = opt.init(u_d)
     if leaves is not None:
         opt_state = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(opt_state), [_dev(x) for x in leaves])
-    for k in range(step0, o.steps):
+    stop = o.steps if max_steps is None else min(o.steps, step0 + max_steps)
+    for k in range(step0, stop):
         t0 = time.time()
-        (_, (j, g, cols, per)), grad = progs["grad"](u_d, _dev(lam), o.penalty, max(jscale, 1e-12) if jscale else 1.0,
-                                                     lo_d, hi_d, soils)
+        sc = np.ones(o.starts) if jscale is None else jscale
+        (_, (j, g, cols, per)), grad = progs["grad"](u_d, _dev(lam), o.penalty, _dev(sc), lo_d, hi_d, soils)
         j, g, code, per, grad = (np.asarray(x) for x in jax.device_get((j, g, cols["code"], per, grad)))
         t_grad.append(time.time() - t0)
         cost["gradient_rows"] += o.starts
-        if not jscale:  # the objective's scale, fixed from the first evaluation
-            jscale = float(max(np.nanmean(np.abs(j)) if np.isfinite(j).any() else 1.0, 1e-12))
+        if jscale is None:  # each start's objective scale, fixed from its first evaluation
+            jscale = _scale(j)
         grad = np.where(np.isfinite(grad), grad, 0.0)
         viol = np.max(np.maximum(g, 0.0), axis=-1) if n_c else np.zeros(o.starts)
         feas = _feasible(j, g, code)
@@ -297,6 +304,8 @@ def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir:
             bj = f"{np.max(best_j):.5g}" if np.isfinite(best_j).any() else "none feasible yet"
             log(f"step {k + 1}/{o.steps}: J mean {np.nanmean(j):.5g}, best feasible {bj}, "
                 f"max violation {np.max(viol):.3g}, {t_grad[-1]:.2f} s")
+    if stop < o.steps:
+        return {"complete": False, "step": stop}
     # final designs: each start's best feasible iterate (or its last point), rounded and evaluated exactly
     rows = _round_integers(space, lo + (hi - lo) * np.where(np.isfinite(best_j)[:, None], best_u, u))
     j_ex, g_ex, cols_ex = forward(rows)
@@ -318,7 +327,7 @@ def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir:
     designs = _designs(spec, space, rows, order, j_ex, g_ex, cols_ex, feas, out)
     checks = _checks(spec, space, rows[order], soils)
     from rcast_jax.io import provenance
-    summary = {"name": spec.name, "config_hash": key, "optimize": spec.optimize_json(),
+    summary = {"name": spec.name, "complete": True, "config_hash": key, "optimize": spec.optimize_json(),
                "objective": [list(x) for x in o.objective], "constraints": [list(x) for x in o.constraints],
                "best": designs, "checks": checks, "cost": env,
                "history": {k: v.tolist() for k, v in hist.items()}, "wall_s": time.time() - t_start,
@@ -329,6 +338,13 @@ def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir:
     from rcast_jax.design.optreport import write_report
     summary["report"] = [str(p) for p in write_report(spec, summary, out, sweep_dir)]
     return summary
+
+
+def _scale(j) -> np.ndarray:
+    """Per-start objective scale |J| of the first evaluation (1 where it is not finite or ~0): the augmented
+    Lagrangian weighs the constraints against J / scale, so starts are independent of each other."""
+    a = np.abs(np.asarray(j, dtype=float))
+    return np.where(np.isfinite(a) & (a > 1e-9), a, 1.0)
 
 
 def _backtrack(u_old: np.ndarray, u_new: np.ndarray, lo, hi, codes) -> np.ndarray:

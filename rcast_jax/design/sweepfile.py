@@ -27,6 +27,8 @@
     constraints = ["step_quasistatic.mu_needed <= 0.6", "tipover.tipover_min_deg >= 30"]
     starts = 16                        # optimised at once, from Sobol points of the space
     steps = 40
+    learning_rate = 0.05               # step in units of each parameter's range; schedule = "constant" | "cosine"
+    screen = 0                         # > 0: Sobol points evaluated first, the starts are the best of them
     [optimize.weights]                 # instead of objective: maximise sum(weight * column)
 
 Everything is checked before any compute starts; errors name the file, key and allowed values.
@@ -46,6 +48,7 @@ from rcast_jax.scenarios.arrays import ARRAY_SCENARIOS as SWEEP_SCENARIOS
 
 SAMPLINGS = ("grid", "random", "lhs", "sobol")
 OPTIMIZERS = ("adam", "sgd")
+SCHEDULES = ("constant", "cosine")
 # scenarios whose metrics carry gradients (rollouts on soft soil, static analyses); the dynamic step climb and
 # the slope grid's largest angle are step functions of the design: they check optimised designs instead
 DIFFERENTIABLE = ("flat_drive", "drawbar_pull", "tipover", "step_quasistatic")
@@ -62,6 +65,7 @@ class OptimizeSpec:
     steps: int
     optimizer: str
     learning_rate: float  # step size in units of each parameter's range
+    schedule: str        # constant | cosine (decay to 0 over the steps)
     screen: int          # Sobol points evaluated (forward) to choose the starts; 0: the first valid points
     penalty: float       # augmented-Lagrangian penalty rho (constraints scaled by their bounds)
     keep: int            # best designs written (chassis TOML each)
@@ -219,6 +223,7 @@ def _read_optimize(ot, src: str, scenarios) -> OptimizeSpec:
                         steps=ot.integer("steps", default=40, ge=1, le=100_000),
                         optimizer=ot.string("optimizer", default="adam", choices=OPTIMIZERS),
                         learning_rate=ot.number("learning_rate", default=0.05, gt=0.0, le=1.0),
+                        schedule=ot.string("schedule", default="constant", choices=SCHEDULES),
                         screen=ot.integer("screen", default=0, ge=0, le=10_000_000),
                         penalty=ot.number("penalty", default=10.0, gt=0.0),
                         keep=ot.integer("keep", default=5, ge=1, le=1000))
