@@ -314,7 +314,7 @@ def _tipover(plan: Plan, vs: Variant) -> dict:
         d = mjx.kinematics(rover.mx, d)
         mass = rover.mx.body_mass
         com = jnp.sum(mass[:, None] * d.xipos, axis=0) / jnp.sum(mass)
-        contacts = d.xpos[jnp.asarray(lay.wheel_body)] - jnp.stack([0.0, 0.0, 1.0]) * v.params.wheel_radius
+        contacts = d.xpos[jnp.asarray(lay.wheel_body)] - (jnp.asarray([0.0, 0.0, 1.0]) * v.params.wheel_radius)[None, :]
         h = com[2] - jnp.mean(contacts[:, 2])
         y_l, y_r = jnp.max(contacts[:, 1]), jnp.min(contacts[:, 1])
         x_f, x_r = jnp.max(contacts[:, 0]), jnp.min(contacts[:, 0])
