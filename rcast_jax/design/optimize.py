@@ -51,6 +51,7 @@ from rcast_jax.design import sampling
 from rcast_jax.design.sweepfile import SweepSpec
 
 BACKTRACK = 8  # halvings of a step that lands on impossible geometry
+FORWARD_TIMINGS = 3  # timed forward calls for the gradient's cost ratio
 
 
 @dataclasses.dataclass(frozen=True)
@@ -306,14 +307,20 @@ def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir:
                 f"max violation {np.max(viol):.3g}, {t_grad[-1]:.2f} s")
     if stop < o.steps:
         return {"complete": False, "step": stop}
-    # final designs: each start's best feasible iterate (or its last point), rounded and evaluated exactly
-    rows = _round_integers(space, lo + (hi - lo) * np.where(np.isfinite(best_j)[:, None], best_u, u))
+    # final designs: each start's best feasible iterate (or its first point) and its last point (after the
+    # last update, not yet evaluated), rounded and evaluated exactly
+    first = np.where(np.isfinite(best_j)[:, None], best_u, u)
+    rows = _round_integers(space, lo + (hi - lo) * np.concatenate([first, u]))
     j_ex, g_ex, cols_ex = forward(rows)
-    # the forward pass's compiled cost on the starts' batch (a second call of the same program, same shape)
-    t0 = time.time()
-    jax.block_until_ready(progs["forward"](_dev(rows), soils))
-    t_fwd = time.time() - t0
-    cost["forward_rows"] += o.starts
+    # the forward pass's compiled cost on the gradient's batch shape (starts x parameters): median of
+    # FORWARD_TIMINGS calls after one untimed (compiling) call, each counted
+    t_fwd = []
+    for _ in range(FORWARD_TIMINGS + 1):
+        t0 = time.time()
+        jax.block_until_ready(progs["forward"](_dev(rows[: o.starts]), soils))
+        t_fwd.append(time.time() - t0)
+        cost["forward_rows"] += o.starts
+    t_fwd = float(np.median(t_fwd[1:]))
     feas = _feasible(j_ex, g_ex, cols_ex["code"])
     order = np.lexsort((-np.nan_to_num(j_ex, nan=-np.inf), ~feas))
     _, uniq = np.unique(np.round(rows[order], 12), axis=0, return_index=True)
