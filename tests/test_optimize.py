@@ -202,7 +202,7 @@ def test_batched_starts_give_the_answers_of_one_start_at_a_time(tmp_path):
 
 
 CLI_BODY = """soils = ["lete_sand"]
-scenarios = ["drawbar_pull", "step_quasistatic", "tipover", "step_climb"]
+scenarios = ["drawbar_pull", "step_quasistatic", "tipover"]
 [parameters]
 wheel_radius = [0.10, 0.15]
 body_mass = [30.0, 50.0]
@@ -217,6 +217,7 @@ duration_s = 0.5
 [optimize]
 objective = "drawbar_pull.drawbar_pull_over_weight:max"
 constraints = ["step_quasistatic.mu_needed <= 0.6", "mass_kg <= 60"]
+checks = ["step_climb"]
 starts = 2
 steps = 3
 learning_rate = 0.1
@@ -254,12 +255,15 @@ def test_optimize_cli_resumes_writes_designs_and_report(tmp_path):
 
 def test_optimize_table_errors_name_the_file_and_key(tmp_path):
     bad = CLI_BODY.replace('objective = "drawbar_pull.drawbar_pull_over_weight:max"',
-                           'objective = "step_climb.max_step_m:max"')
+                           'objective = "step_climb.max_step_m:max"').replace('"tipover"]', '"tipover", "step_climb"]')
     with pytest.raises(ConfigError, match="optimize.objective.*not differentiable"):
         load_sweep(_sweep_file(tmp_path, bad, "bad1"))
     bad = CLI_BODY.replace('"mass_kg <= 60"', '"mass_kg < 60"')
     with pytest.raises(ConfigError, match="optimize.constraints"):
         load_sweep(_sweep_file(tmp_path, bad, "bad2"))
+    bad = CLI_BODY.replace("steps = 3", "steps = 3\nchecks = [\"nope\"]")
+    with pytest.raises(ConfigError, match="optimize.checks"):
+        load_sweep(_sweep_file(tmp_path, bad, "bad5"))
     bad = CLI_BODY.replace("steps = 3", "steps = 3\nscreen = 1")
     with pytest.raises(ConfigError, match="optimize.screen"):
         load_sweep(_sweep_file(tmp_path, bad, "bad3"))

@@ -332,15 +332,22 @@ def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir:
            "gradient_cost_ratio": ratio, "gradient_seconds_median": t_g, "forward_seconds": t_fwd,
            "env_steps": fwd_steps * (cost["forward_rows"] + ratio * cost["gradient_rows"])}
     designs = _designs(spec, space, rows, order, j_ex, g_ex, cols_ex, feas, out)
-    checks = _checks(spec, space, rows[order], soils)
+    sweep_cmp = compare_with_sweep(spec, sweep_dir, designs, env["env_steps"]) \
+        if sweep_dir is not None else None
+    check_rows = rows[order]
+    if sweep_cmp and "best_params" in sweep_cmp:  # the sweep's best design checked alongside (last column)
+        check_rows = np.vstack([check_rows, [sweep_cmp["best_params"][n] for n in space.names]])
+    checks = _checks(spec, space, check_rows, soils)
+    checks["designs"] = [f"optimised #{d['rank']}" for d in designs] + (["sweep best"] if len(check_rows) > len(designs)
+                                                                       else [])
     from rcast_jax.io import provenance
     summary = {"name": spec.name, "complete": True, "config_hash": key, "optimize": spec.optimize_json(),
                "objective": [list(x) for x in o.objective], "constraints": [list(x) for x in o.constraints],
                "best": designs, "checks": checks, "cost": env,
                "history": {k: v.tolist() for k, v in hist.items()}, "wall_s": time.time() - t_start,
                "device": str(jax.devices()[0].device_kind), "provenance": provenance(seed=spec.seed)}
-    if sweep_dir is not None:
-        summary["sweep"] = compare_with_sweep(spec, sweep_dir, summary)
+    if sweep_cmp is not None:
+        summary["sweep"] = sweep_cmp
     _write_json(out / "optimize.json", summary)
     from rcast_jax.design.optreport import write_report
     summary["report"] = [str(p) for p in write_report(spec, summary, out, sweep_dir)]
@@ -410,8 +417,9 @@ def _checks(spec: SweepSpec, space, rows: np.ndarray, soils) -> dict:
 
     from rcast_jax.scenarios.arrays import Plan, stage
     out = {}
-    for sc in spec.scenarios:
-        plan = Plan.make(space, sc, spec.scenario_params[sc])
+    params = {**spec.scenario_params, **spec.optimize.check_params}
+    for sc in tuple(spec.scenarios) + tuple(c for c in spec.optimize.checks if c not in spec.scenarios):
+        plan = Plan.make(space, sc, params[sc])
         res = jax.device_get(stage(plan, _dev(rows), soils if plan.needs_soil else None))
         out[sc] = {k: np.asarray(v).tolist() for k, v in res.items() if k not in ("code", "mass_kg")}
         out[sc]["env_steps"] = plan.steps_per_variant(len(spec.soils)) * len(rows)
@@ -468,12 +476,12 @@ def _sweep_wall(sweep_dir: Path):
     return float(sum(r["wall_s"] for r in json.loads(p.read_text())["runs"]))
 
 
-def compare_with_sweep(spec: SweepSpec, sweep_dir, summary: dict) -> dict:
+def compare_with_sweep(spec: SweepSpec, sweep_dir, designs: list, env_steps: float) -> dict:
     """The optimised designs against the best feasible design of a sweep of the same space and objective."""
     st = sweep_table(spec, sweep_dir)
     feas = st["feasible"]
     best = int(np.argmax(np.where(feas, st["j"], -np.inf))) if feas.any() else None
-    opt_best = next((d for d in summary["best"] if d["feasible"]), None)
+    opt_best = next((d for d in designs if d["feasible"]), None)
     res = {"dir": str(sweep_dir), "variants": st["n"], "feasible": int(feas.sum()), "env_steps": st["env_steps"],
            "wall_s": st["wall_s"], "scenarios": st["scenarios"]}
     if best is not None:
@@ -483,7 +491,7 @@ def compare_with_sweep(spec: SweepSpec, sweep_dir, summary: dict) -> dict:
     if opt_best is not None and best is not None:
         res["optimised_beats_sweep"] = bool(opt_best["objective"] > st["j"][best])
         res["objective_gain"] = float(opt_best["objective"] - st["j"][best])
-    res["env_steps_ratio"] = float(summary["cost"]["env_steps"] / st["env_steps"]) if st["env_steps"] else None
+    res["env_steps_ratio"] = float(env_steps / st["env_steps"]) if st["env_steps"] else None
     return res
 
 

@@ -150,15 +150,15 @@ def write_report(spec, summary: dict, out: Path, sweep_dir=None):
         blocks += [("h2", "Side views (flat-ground pose)"), ("img", _side_views(cfgs, titles, out / "side_views.png", meta))]
     ch = summary["checks"]
     crow = []
-    for sc in spec.scenarios:
+    for sc in [k for k in ch if k not in ("soils", "designs")]:
         for k, v in ch[sc].items():
-            if k in ("flag", "env_steps"):
+            if k in ("flag", "env_steps", "bracket_over_diameter"):
                 continue
             arr = np.asarray(v, dtype=float)
             vals = arr.mean(axis=-1) if arr.ndim == 2 else arr
             crow.append([f"{sc}.{k}" + (" (mean over soils)" if arr.ndim == 2 else "")] + [float(x) for x in vals])
-    blocks += [("h2", "Every scenario of the file re-run on the best designs (checks)"),
-               ("table", (["metric"] + [f"#{d['rank']}" for d in summary["best"]], crow))]
+    blocks += [("h2", "Every scenario of the file and the checks re-run on the best designs (and the sweep's best)"),
+               ("table", (["metric"] + ch["designs"], crow))]
     for d in summary["best"][:3]:
         if "toml" in d:
             blocks.append(("pre", (out / d["toml"]).read_text()))

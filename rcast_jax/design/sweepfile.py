@@ -29,6 +29,7 @@
     steps = 40
     learning_rate = 0.05               # step in units of each parameter's range; schedule = "constant" | "cosine"
     screen = 0                         # > 0: Sobol points evaluated first, the starts are the best of them
+    checks = ["step_climb"]            # scenarios run on the final designs only (besides the file's scenarios)
     [optimize.weights]                 # instead of objective: maximise sum(weight * column)
 
 Everything is checked before any compute starts; errors name the file, key and allowed values.
@@ -69,6 +70,8 @@ class OptimizeSpec:
     screen: int          # Sobol points evaluated (forward) to choose the starts; 0: the first valid points
     penalty: float       # augmented-Lagrangian penalty rho (constraints scaled by their bounds)
     keep: int            # best designs written (chassis TOML each)
+    checks: tuple = ()   # further scenarios run on the final designs only (e.g. the dynamic step climb)
+    check_params: dict = dataclasses.field(default_factory=dict)  # their [scenario.X] parameters
 
     def columns(self) -> tuple:
         return tuple(dict.fromkeys([c for c, _ in self.objective] + [c[0] for c in self.constraints]))
@@ -157,11 +160,17 @@ def load_sweep(path: str | Path) -> SweepSpec:
     levels = tuple(gt.integer(p[0], default=0, ge=0) for p in params) if sampling == "grid" else ()
     gt.finish()
     st = t.table("scenario", required=False)
-    sparams = {}
-    for sc in scenarios:
+    sparams, check_params = {}, {}
+    opt_raw = t.raw("optimize", default=None)
+    checks = opt_raw.get("checks", []) if isinstance(opt_raw, dict) else []
+    for c in checks if isinstance(checks, list) else []:
+        if c not in SWEEP_SCENARIOS:
+            raise ConfigError(src, "optimize.checks", f"entry {c!r} is not a scenario", ", ".join(SWEEP_SCENARIOS))
+    for sc in tuple(scenarios) + tuple(c for c in checks if c not in scenarios):
         sub = st.table(sc, required=False)
         raw = {k: sub.raw(k) for k in list(sub._data)}
-        sparams[sc] = registry.get(sc).validate(raw, source=f"{src} [scenario.{sc}]")
+        (sparams if sc in scenarios else check_params)[sc] = registry.get(sc).validate(
+            raw, source=f"{src} [scenario.{sc}]")
         sub.finish()
     st.finish()
     rt = t.table("ranking", required=False)
@@ -173,7 +182,8 @@ def load_sweep(path: str | Path) -> SweepSpec:
                               "e.g. 'step_climb.max_step_over_diameter:max'")
         objectives.append((col, sense))
     rt.finish()
-    opt = _read_optimize(t.table("optimize", required=False), src, scenarios) if t.has("optimize") else None
+    opt = _read_optimize(t.table("optimize", required=False), src, scenarios, check_params) if t.has("optimize") \
+        else None
     t.finish()
     return SweepSpec(name=name, source=src, chassis=chassis, samples=samples, sampling=sampling, seed=seed,
                      shard_size=shard, soils=tuple(soils), scenarios=tuple(scenarios), parameters=tuple(params),
@@ -193,7 +203,7 @@ def _check_column(src: str, key: str, col: str, scenarios) -> None:
                           "step_quasistatic.mu_needed)", f"columns of {', '.join(DIFFERENTIABLE)}")
 
 
-def _read_optimize(ot, src: str, scenarios) -> OptimizeSpec:
+def _read_optimize(ot, src: str, scenarios, check_params: dict) -> OptimizeSpec:
     wt = ot.table("weights", required=False)
     weights = [(k, wt.number(k)) for k in list(wt._data)]
     wt.finish()
@@ -226,7 +236,8 @@ def _read_optimize(ot, src: str, scenarios) -> OptimizeSpec:
                         schedule=ot.string("schedule", default="constant", choices=SCHEDULES),
                         screen=ot.integer("screen", default=0, ge=0, le=10_000_000),
                         penalty=ot.number("penalty", default=10.0, gt=0.0),
-                        keep=ot.integer("keep", default=5, ge=1, le=1000))
+                        keep=ot.integer("keep", default=5, ge=1, le=1000),
+                        checks=ot.strings("checks", default=(), choices=SWEEP_SCENARIOS), check_params=check_params)
     ot.finish()
     if spec.screen and spec.screen < spec.starts:
         raise ConfigError(src, "optimize.screen", f"= {spec.screen} is fewer than the {spec.starts} starts",
