@@ -261,7 +261,7 @@ def test_optimize_table_errors_name_the_file_and_key(tmp_path):
     bad = CLI_BODY.replace('"mass_kg <= 60"', '"mass_kg < 60"')
     with pytest.raises(ConfigError, match="optimize.constraints"):
         load_sweep(_sweep_file(tmp_path, bad, "bad2"))
-    bad = CLI_BODY.replace("steps = 3", "steps = 3\nchecks = [\"nope\"]")
+    bad = CLI_BODY.replace('checks = ["step_climb"]', 'checks = ["nope"]')
     with pytest.raises(ConfigError, match="optimize.checks"):
         load_sweep(_sweep_file(tmp_path, bad, "bad5"))
     bad = CLI_BODY.replace("steps = 3", "steps = 3\nscreen = 1")
