@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 
 os.environ.setdefault("RCAST_PROGRESS", "0")
+os.environ.setdefault("RCAST_COMPILE_CACHE", "0")  # tests count compilations: no persistent cache
 
 import jax  # noqa: E402
 import pytest  # noqa: E402

@@ -183,10 +183,14 @@ DISCOVER_CASES = (("slip_sinkage", ("slip_sinkage",)), ("slip_sinkage+bulldozing
                   ("none", ()))
 
 
-def discover_case(cases=DISCOVER_CASES, trials=5, seed=11, timeout_s=1800):
-    """End-to-end ``rcast discover`` on 200-row synthetic data sets (2 wheels x 2 loads x 10 slips x 5 trials,
-    lete_sand plus the hidden effects, noise per trial), each in a fresh process: the wall time includes
-    start-up, compilation and the report, i.e. what a user waits for."""
+DISCOVER_SLIPS = (-0.4, -0.2, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
+
+
+def discover_case(cases=DISCOVER_CASES, trials=5, seed=11, timeout_s=1800, slips=DISCOVER_SLIPS):
+    """End-to-end ``rcast discover`` on synthetic data sets (2 wheels x 2 loads x slips x trials: 200 rows by
+    default, lete_sand plus the hidden effects, noise per trial), each in a fresh process: the wall time
+    includes start-up, compilation and the report, i.e. what a user waits for. Each set runs twice with a
+    persistent compilation cache that starts empty: ``wall_s`` cold, ``warm_wall_s`` the second run."""
     import json
     import subprocess
     import sys
@@ -198,7 +202,7 @@ def discover_case(cases=DISCOVER_CASES, trials=5, seed=11, timeout_s=1800):
     from rcast_jax.wheeldata import write_csv
 
     wheels = [("smooth", make_wheel(0.1, 0.06)), ("g12", make_wheel(0.1, 0.06, 12, 0.008))]
-    slips = [-0.4, -0.2, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]
+    slips = list(slips)
     out = []
     with tempfile.TemporaryDirectory() as tmp:
         for name, hidden in cases:
@@ -206,14 +210,20 @@ def discover_case(cases=DISCOVER_CASES, trials=5, seed=11, timeout_s=1800):
                                         spec=ModelSpec(effects=hidden))
             csv = Path(tmp) / f"{name}.csv"
             write_csv(csv, ds)
-            env = dict(os.environ, RCAST_PROGRESS="0")
-            t0 = time.perf_counter()
-            r = subprocess.run([sys.executable, "-m", "rcast_jax.cli.main", "discover", str(csv), "--out",
-                                str(Path(tmp) / name)], capture_output=True, text=True, env=env, timeout=timeout_s)
-            wall = time.perf_counter() - t0
-            row = {"case": name, "hidden": list(hidden), "rows": len(ds), "wall_s": wall, "rc": r.returncode}
+            env = dict(os.environ, RCAST_PROGRESS="0", RCAST_COMPILE_CACHE=str(Path(tmp) / f"cache_{name}"))
+            walls = []
+            for run in ("cold", "warm"):
+                t0 = time.perf_counter()
+                r = subprocess.run([sys.executable, "-m", "rcast_jax.cli.main", "discover", str(csv), "--out",
+                                    str(Path(tmp) / f"{name}_{run}")], capture_output=True, text=True, env=env,
+                                   timeout=timeout_s)
+                walls.append(time.perf_counter() - t0)
+                if r.returncode != 0:
+                    break
+            row = {"case": name, "hidden": list(hidden), "rows": len(ds), "wall_s": walls[0],
+                   "warm_wall_s": walls[-1] if len(walls) == 2 else None, "rc": r.returncode}
             if r.returncode == 0:
-                d = json.loads((Path(tmp) / name / "discovery.json").read_text())
+                d = json.loads((Path(tmp) / f"{name}_warm" / "discovery.json").read_text())
                 row.update(selected=d["selected_effects"], gap_before=d["gap_before"], gap_after=d["gap_after"],
                            exact=sorted(d["selected_effects"]) == sorted(hidden))
             else:

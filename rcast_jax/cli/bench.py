@@ -25,6 +25,8 @@ def register(sub) -> None:
     p.add_argument("--build-variants", type=int, default=100000)
     p.add_argument("--baseline-steps", type=int, default=2000)
     p.add_argument("--cpu-batch", default="1,64,1024", help="batch sizes of the MJX-on-CPU baseline")
+    p.add_argument("--discover-slips", type=int, default=10, choices=range(1, 11), metavar="1..10",
+                   help="slips of the discover case's data sets (x 2 wheels x 2 loads x 5 trials: 10 -> 200 rows, 5 -> 100)")
     p.add_argument("--float32", action="store_true", help="float32 (default on GPU; float64 on CPU)")
     p.add_argument("--out", required=True)
     p.set_defaults(func=run)
@@ -69,8 +71,10 @@ def run(args: argparse.Namespace) -> int:
         res["fit"] = suites.fit_case(args.fit_batch)
         save()
     if "discover" in suites_on:
-        log("discover: rcast discover end to end on 200-row data sets (fresh process each)")
-        res["discover"] = suites.discover_case()
+        log(f"discover: rcast discover end to end on {20 * args.discover_slips}-row data sets (fresh process each, cold and warm cache)")
+        import numpy as np
+        pick = np.round(np.linspace(0, len(suites.DISCOVER_SLIPS) - 1, args.discover_slips)).astype(int)
+        res["discover"] = suites.discover_case(slips=[suites.DISCOVER_SLIPS[i] for i in pick])
         save()
     if "grad" in suites_on:
         log("grad: value_and_grad through 1000 steps")
@@ -178,7 +182,9 @@ def _print_table(res):
                   f" (+-{r['spread_s']:.3f}), flops/step {r.get('flops_per_env_step', float('nan')):.3g}, "
                   f"peak mem {r.get('peak_device_bytes')}")
     for r in res.get("discover") or []:
-        print(f"discover {r['case']:>24}: {r['rows']} rows, {r['wall_s']:.0f} s, selected {r.get('selected')}"
+        warm = f"{r['warm_wall_s']:.0f} s" if r.get("warm_wall_s") is not None else "-"
+        print(f"discover {r['case']:>24}: {r['rows']} rows, cold {r['wall_s']:.0f} s, warm {warm}, "
+              f"selected {r.get('selected')}"
               f" (exact: {r.get('exact')})")
     for key in ("fit", "grad", "sweep_shard", "build", "c_mujoco_numpy", "ratios"):
         if key in res:
