@@ -50,6 +50,7 @@ def _check_hidden(res):
         if case:
             assert r.gap_after < r.gap_before
         assert r.numerics["ok"], (case, r.numerics)
+        assert r.verdict and ("remains" in r.verdict) == (r.gap_after > 2.0), r.verdict
 
 
 @pytest.mark.slow
@@ -64,7 +65,8 @@ def test_hidden_effects_are_named_exactly_and_reported(tmp_path):
     out = tmp_path / "disc"
     assert rcast(["discover", str(csv), "--soil-init", "dry_sand", "--out", str(out)]) == 0
     rep = json.loads((out / "discovery.json").read_text())
-    for k in ("selected_effects", "gap_before", "gap_after", "gap_metric", "candidates", "numerics"):
+    for k in ("selected_effects", "gap_before", "gap_after", "gap_metric", "candidates", "numerics", "verdict",
+              "worst_groups"):
         assert k in rep
     assert rep["selected_effects"] == [] and len(rep["candidates"]) == len(effect_names())
     assert all({"name", "cv_gain", "accepted", "params", "iteration"} <= set(c) for c in rep["candidates"])
@@ -103,3 +105,33 @@ def test_other_model_forms_still_name_the_right_effect():
 def test_hidden_effects_are_named_exactly_other_seeds(seed):
     """More seeds (other soils per case, other noise): ~2-3 minutes each on 2 cores."""
     _check_hidden(discover_many(_hidden(seed), load_soil("dry_sand")))
+
+
+def test_a_gap_above_two_noise_units_is_never_left_unsaid():
+    """The verdict names what fails and where (quantity, wheel, load, slip; model above or below the data)
+    when the held-out gap stays above 2 noise units, and says plainly when the model follows the data."""
+    import types
+
+    import numpy as np
+
+    from rcast_jax.discovery.workflow import Candidate, verdict, worst_groups
+    n = 12
+    ds = types.SimpleNamespace(vertical_load_N=np.repeat([30.0, 70.0], 6), slip=np.tile([0.1, 0.5, 0.9], 4),
+                               wheel_id=np.array(["smooth"] * 6 + ["g12"] * 6))
+    rng = np.random.default_rng(0)
+    r = rng.normal(0.0, 0.5, (n, 3))
+    bad = (ds.wheel_id == "g12") & (ds.slip == 0.9)
+    r[bad, 0] = -6.0  # the model's drawbar pull far below the data for the lugged wheel at slip 0.9
+    worst = worst_groups(ds, r)
+    assert (worst[0]["quantity"], worst[0]["wheel"], worst[0]["slip"], worst[0]["load_N"]) == \
+        ("drawbar_pull_N", "g12", 0.9, 70.0)
+    assert worst[0]["mean"] < 0 and worst[0]["rms"] == pytest.approx(6.0)
+    refused = Candidate(iteration=1, name="bulldozing", cv_score=1.0, cv_gain=0.02, p_value=0.3, delta_bic=3.0,
+                        params={}, intervals={}, plausible=True, identifiable=True, accepted=False,
+                        reasons=["held-out gain 2.0% (p = 0.3) is not significant"])
+    text = verdict([], 3.4, worst, [refused])
+    assert "named nothing" in text and "3.40 noise units remains" in text
+    assert "drawbar_pull_N of wheel g12 at 70 N, slip 0.9" in text and "model below the data" in text
+    assert "bulldozing" in text and "not significant" in text
+    assert "follows the data" in verdict([], 1.1, worst, [refused])
+    assert "named slip_sinkage" in verdict(["slip_sinkage"], 1.4, worst, [])

@@ -42,5 +42,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"discover: {len(ds)} trials, {time.time() - t0:.0f} s; named and added: "
           f"{', '.join(res.selected_effects) or 'nothing'}; held-out gap {res.gap_before:.3g} -> {res.gap_after:.3g} "
           f"(1 = noise level)")
+    print(f"discover: {res.verdict}")
     print(f"wrote {out / 'discovery.json'}, {out / 'report.html'}, {out / 'report.md'}")
     return 0

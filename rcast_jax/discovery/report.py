@@ -111,10 +111,15 @@ def write(res: DiscoveryResult, ds: WheelDataset, out: Path, meta: dict) -> None
         ("h1", "Discovery report"),
         ("p", f"Data: {ds.source} ({len(ds)} trials, wheels: {', '.join(sorted(set(ds.wheel_id)))}). "
               f"Effects named and added, in order: {sel}."),
+        ("p", f"Verdict: {res.verdict}"),
         ("p", f"Gap on held-out conditions: {res.gap_before:.3g} before, {res.gap_after:.3g} after. "
               f"Metric: {res.gap_metric}."),
         ("table", (["quantity", "held-out RMS before", "held-out RMS after"],
                    [[LABELS[q], res.gap_before_by_quantity[q], res.gap_after_by_quantity[q]] for q in QUANTITIES])),
+        ("table", (["largest misfits of the final model", "wheel", "load [N]", "slip", "rows", "RMS / noise",
+                    "mean (model - data) / noise"],
+                   [[LABELS[g["quantity"]], g["wheel"], g["load_N"], g["slip"], g["rows"], g["rms"], g["mean"]]
+                    for g in res.worst_groups])),
         ("h2", "1. Numerics first"),
         ("p", "Predictions at the production quadrature order against a 4x finer one, and the steady-state load "
               "balance, at the base fit; errors are divided by the measurement noise scale. "

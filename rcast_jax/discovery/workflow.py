@@ -188,6 +188,8 @@ class DiscoveryResult:
     cv_by: str
     wall_time_s: float
     notes: list
+    verdict: str = ""          # never empty: what was named, or what still fails and where (a plain statement)
+    worst_groups: list = dataclasses.field(default_factory=list)  # where the final model misses most
     residuals_before: np.ndarray = dataclasses.field(repr=False, default=None)
     residuals_after: np.ndarray = dataclasses.field(repr=False, default=None)
     soil_before: Soil = dataclasses.field(repr=False, default=None)
@@ -482,9 +484,12 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
                                    jnp.asarray(fixed)))[:, :n]
     r_b = _standardised(r.ds, r.data, r.before["residuals"])
     r_a = _standardised(r.ds, r.data, r.current["residuals"])
+    selected = [e for e in r.active if e not in r.base_effects]
+    gap_after = float(math.sqrt(r.current["cv"]))
+    worst = worst_groups(r.ds, r_a)
     return DiscoveryResult(
-        selected_effects=[e for e in r.active if e not in r.base_effects],
-        gap_before=float(math.sqrt(r.before["cv"])), gap_after=float(math.sqrt(r.current["cv"])),
+        verdict=verdict(selected, gap_after, worst, r.candidates), worst_groups=worst,
+        selected_effects=selected, gap_before=float(math.sqrt(r.before["cv"])), gap_after=gap_after,
         gap_metric=(f"RMS standardised residual ((model - data) / noise scale) on held-out {settings.cv_by} "
                     f"groups, pooled over drawbar pull, torque and sinkage; {len(r.folds)} folds; 1.0 = noise level"),
         gap_before_by_quantity=r.before["cv_rms_by_quantity"], gap_after_by_quantity=r.current["cv_rms_by_quantity"],
@@ -494,6 +499,52 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
         params_before=params_of(r.before), params_after=params_of(r.current), folds=len(r.folds),
         cv_by=settings.cv_by, wall_time_s=wall, notes=r.notes, residuals_before=r_b, residuals_after=r_a,
         soil_before=soil_init.set(**phys_of(r.before)), soil_after=soil_init.set(**phys_of(r.current)))
+
+
+GAP_SAY = 2.0  # a held-out gap above this many noise units is never left without a statement
+
+
+def worst_groups(ds: WheelDataset, r: np.ndarray, top: int = 5) -> list:
+    """Where a model misses the data most: groups of rows by (quantity, wheel, load, slip level) ranked by
+    the RMS of their standardised residuals (model - data) / noise; the sign of the mean says whether the
+    model lies above (+) or below (-) the data. ``r``: (R, 3) standardised residuals, NaN where unmeasured."""
+    load = np.round(np.asarray(ds.vertical_load_N, dtype=float), 0)
+    slip = np.round(np.asarray(ds.slip, dtype=float), 2)
+    wheel = np.asarray(ds.wheel_id).astype(str)
+    keys = np.stack([wheel, load.astype(str), slip.astype(str)], axis=1)
+    uniq, inv = np.unique(keys, axis=0, return_inverse=True)
+    out = []
+    for qi, q in enumerate(QUANTITIES):
+        rq = r[:, qi]
+        ok = np.isfinite(rq)
+        if not ok.any():
+            continue
+        cnt = np.bincount(inv[ok], minlength=len(uniq))
+        ss = np.bincount(inv[ok], weights=rq[ok] ** 2, minlength=len(uniq))
+        sm = np.bincount(inv[ok], weights=rq[ok], minlength=len(uniq))
+        for g in np.flatnonzero(cnt):
+            out.append({"quantity": q, "wheel": str(uniq[g, 0]), "load_N": float(uniq[g, 1]), "slip": float(uniq[g, 2]),
+                        "rows": int(cnt[g]), "rms": float(np.sqrt(ss[g] / cnt[g])), "mean": float(sm[g] / cnt[g])})
+    out.sort(key=lambda d: -d["rms"])
+    return out[:top]
+
+
+def verdict(selected: list, gap_after: float, worst: list, candidates: list) -> str:
+    """One plain statement of the outcome; above GAP_SAY noise units it says what fails and where."""
+    named = f"named {', '.join(selected)}" if selected else "named nothing"
+    if gap_after <= GAP_SAY:
+        return (f"{named}; the held-out gap is {gap_after:.2f} noise units (<= {GAP_SAY:g}: the model follows the "
+                "data to within the measured noise)" if selected else
+                f"{named}: the base model follows the data (held-out gap {gap_after:.2f} noise units <= {GAP_SAY:g})")
+    where = "; ".join(f"{g['quantity']} of wheel {g['wheel']} at {g['load_N']:g} N, slip {g['slip']:g} "
+                      f"(RMS {g['rms']:.2g} noise units, model {'above' if g['mean'] > 0 else 'below'} the data)"
+                      for g in worst[:3])
+    last = [c for c in candidates if c.iteration == max((c.iteration for c in candidates), default=0)]
+    best = max((c for c in last if np.isfinite(c.cv_gain)), key=lambda c: c.cv_gain, default=None)
+    why = (f"; the best remaining candidate, {best.name} (held-out gain {best.cv_gain:.1%}), was refused: "
+           f"{'; '.join(best.reasons) or 'no reason recorded'}") if best is not None and not best.accepted else ""
+    return (f"{named}, but a held-out gap of {gap_after:.2f} noise units remains (> {GAP_SAY:g}): no registry candidate "
+            f"closes it{why}. Largest misfits: {where}")
 
 
 def _judge(iteration, name, ev, current, problem: _Problem, n_obs, s: DiscoverySettings) -> Candidate:
