@@ -24,13 +24,16 @@ def sign_changes(f, a, b, n=2000):
     return [brentq(f, x0, x1) for x0, x1 in zip(grid[:-1], grid[1:]) if f(x0) * f(x1) < 0]
 
 
-def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0, r_s=None, n=None):
+def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0, r_s=None, n=None, cohesion=None, tan_phi=None):
     """Wong-Reece (Fz, Fx, T) by adaptive quadrature, from the textbook equations. ``r_s``: the shear surface's
     radius (lug_tip_shear: shear displacement and shear terms at r_s, normal stress at r); ``n``: the sinkage
-    exponent to use instead of the soil's (slip_sinkage)."""
+    exponent to use instead of the soil's (slip_sinkage); ``cohesion``, ``tan_phi``: the Mohr-Coulomb strength
+    of the shear surface, tau_max = cohesion + sigma tan_phi, instead of the soil's (rim_interface)."""
     r_s = r if r_s is None else r_s
     n, kc, kphi = float(soil.n) if n is None else float(n), float(soil.k_c), float(soil.k_phi)
     c, phi, K = float(soil.cohesion), math.radians(float(soil.friction_angle_deg)), float(soil.shear_modulus)
+    c = c if cohesion is None else float(cohesion)
+    tan_phi = math.tan(phi) if tan_phi is None else float(tan_phi)
     c1 = float(soil.theta_m_c1)
     tf = math.acos(1 - h / r)
     tm = min(max((c1 + c2 * s) * tf, -c3 * tf), tf)
@@ -44,7 +47,7 @@ def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0, r_s=None, n=None):
 
     def tau(t):
         j = r_s * ((tf - t) - kap * (math.sin(tf) - math.sin(t)))
-        return (c + sigma(t) * math.tan(phi)) * math.copysign(1 - math.exp(-abs(j) / K), j)
+        return (c + sigma(t) * tan_phi) * math.copysign(1 - math.exp(-abs(j) / K), j)
 
     jf = lambda t: (tf - t) - kap * (math.sin(tf) - math.sin(t))  # noqa: E731
     pts = [tm] + sign_changes(jf, tr, tf)  # shear reversal (skid): where j changes sign inside the arc

@@ -8,6 +8,9 @@ default, physical range, unit) and source. An effect acts through up to three ho
 * ``arc(theta_f, theta_m, theta_r, s, p) -> (theta_m, theta_r)``   (stress distribution angles)
 * ``forces(ctx, p) -> (dFx, dFz, dT, dFy)``   (extra force resultants on the wheel)
 * ``shear_radius(r, h_g, p) -> r_s``           (radius of the shear surface)
+* ``shear_strength(c, tan_phi, phi, wheel, p) -> (c_eff, tan_phi_eff)``   (Mohr-Coulomb strength of the shear
+  surface: tau_max = c_eff + sigma tan_phi_eff; the soil's own c and phi still govern soil failure elsewhere,
+  e.g. the lug and bulldozing wedges)
 
 ``p`` maps the effect's parameter names to values (taken from the soil). A new effect is one new
 entry here; the fitting and discovery layers iterate over the registry.
@@ -48,6 +51,7 @@ class Effect:
     arc: Callable | None = None
     forces: Callable | None = None
     shear_radius: Callable | None = None
+    shear_strength: Callable | None = None
     uses_lugs: bool = False  # its force hook reads the lug quadrature (theta_g, weights_g, shear_mobilisation_g)
 
     @property
@@ -192,8 +196,54 @@ LUG_TIP_SHEAR = Effect(
     shear_radius=_lug_tip_radius,
 )
 
+# -------------------------------------------------------------------------------------- rim_interface
+def lug_soil_share(radius, grouser_height, grouser_count, phi):
+    """Share chi_s of the shear surface that the lugs move into the soil (soil sheared on soil), in [0, 1].
+
+    Each lug drives a passive failure wedge of length L = h_g tan(45 deg + phi/2) ahead of it (the same wedge
+    length as ``grouser_thrust``, Rankine); the soil inside it moves with the wheel, so over L of every lug
+    pitch s_g = 2 pi (r + h_g) / N_g the shear surface is soil on soil, over the rest of the pitch it is the
+    bare rim on the soil: chi_s = min(1, L / s_g) = min(1, N_g h_g tan(45 + phi/2) / (2 pi (r + h_g))).
+    A smooth rim (N_g = 0 or h_g = 0) has chi_s = 0; closely spaced or tall lugs chi_s = 1 (all soil)."""
+    wedge = grouser_height * jnp.tan(jnp.pi / 4.0 + phi / 2.0)
+    return jnp.minimum(1.0, grouser_count * wedge / (2.0 * jnp.pi * (radius + grouser_height)))
+
+
+def _rim_strength(c, tan_phi, phi, wheel, p):
+    chi = lug_soil_share(wheel.radius, wheel.grouser_height, wheel.grouser_count, phi)
+    tan_delta = jnp.tan((1.0 - p["rim_friction_deficit"]) * phi)
+    c_a = (1.0 - p["rim_adhesion_deficit"]) * c
+    return chi * c + (1.0 - chi) * c_a, chi * tan_phi + (1.0 - chi) * tan_delta
+
+
+RIM_INTERFACE = Effect(
+    name="rim_interface",
+    summary="the bare rim shears the soil on the soil-metal interface (friction angle delta < phi, adhesion "
+            "c_a < c); only the share that the lugs push into the soil shears soil on soil",
+    equation="tau_max = chi_s (c + sigma tan phi) + (1 - chi_s)(c_a + sigma tan delta), delta = (1 - e_d) phi, "
+             "c_a = (1 - e_a) c (e_d, e_a >= 0: delta <= phi, c_a <= c; e_d = e_a = 0 is the base model's "
+             "perfectly rough rim); chi_s = min(1, N_g h_g tan(45 deg + phi/2) / (2 pi (r + h_g))): lug "
+             "spacing 2 pi (r + h_g)/N_g against the lug's passive failure-wedge length h_g tan(45 + phi/2) "
+             "(grouser_thrust's wedge); chi_s = 0 for a smooth rim. Replaces c + sigma tan phi in the "
+             "longitudinal and lateral Janosi shear (tau = tau_max (1 - exp(-j/K))); the lug and bulldozing "
+             "wedges keep the soil's c and phi",
+    source="soil-metal interface friction and adhesion: Potyondy, Geotechnique 11(4):339-353 (1961) (delta/phi "
+           "0.54 smooth steel, 0.76 rough steel on dry sand); Kulhawy (1991), Foundation Engineering Handbook "
+           "2nd ed., ch. 14 (delta/phi 0.5-0.7 smooth steel, 0.7-0.9 rough steel); Uesugi & Kishida, Soils and "
+           "Foundations 26(4):139-149 (1986) (tan delta grows with surface roughness up to tan phi); tool-soil "
+           "c_a and delta in Reece, Proc. IMechE 179(3F) (1965) and McKyes, Soil Cutting and Tillage (1985); "
+           "adhesion factor c_a/c 0.3-1 (Tomlinson, Proc. 4th ICSMFE 2:66-71, 1957). Shear on the rim for a "
+           "smooth wheel and at the soil between the lugs for a lugged one: Wong, Theory of Ground Vehicles, "
+           "4th ed. (2008); the lug wedge: Rankine passive failure, as in grouser_thrust",
+    params=(EffectParam("rim_friction_deficit", 0.4, 0.0, 1.0, "-",
+                        "e_d = 1 - delta/phi; published 0.1-0.5 for steel on sand (0.46 Potyondy smooth steel)"),
+            EffectParam("rim_adhesion_deficit", 0.4, 0.0, 1.0, "-",
+                        "e_a = 1 - c_a/c; published 0-0.7 (adhesion factor c_a/c 0.3-1)")),
+    shear_strength=_rim_strength,
+)
+
 _REGISTRY: dict[str, Effect] = {e.name: e for e in (SLIP_SINKAGE, GROUSER_THRUST, BULLDOZING, REAR_REGION,
-                                                    STRESS_PEAK_SHIFT, LUG_TIP_SHEAR)}
+                                                    STRESS_PEAK_SHIFT, LUG_TIP_SHEAR, RIM_INTERFACE)}
 
 
 def registry() -> dict[str, Effect]:

@@ -228,7 +228,11 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
             r_s = e.shear_radius(r_s, wheel.grouser_height, p)
     j = r_s * ((theta_f - theta) - kappa * (jnp.sin(theta_f) - jnp.sin(theta)))
     phi = soil.friction_angle
-    tau_max = soil.cohesion + sigma * jnp.tan(phi)
+    c_eff, tan_eff = soil.cohesion, jnp.tan(phi)  # the shear surface's strength (effects: the rim interface)
+    for e in enabled:
+        if e.shear_strength is not None:
+            c_eff, tan_eff = e.shear_strength(c_eff, tan_eff, phi, wheel, p)
+    tau_max = c_eff + sigma * tan_eff
     tau = tau_max * mobilisation(j, soil.shear_modulus)
     cos_t, sin_t = jnp.cos(theta), jnp.sin(theta)
     fz = b * jnp.sum(weight * (r * sigma * cos_t + r_s * tau * sin_t))
