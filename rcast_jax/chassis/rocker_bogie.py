@@ -419,36 +419,52 @@ def array_checks(cfg0, p, grouser_height):
     """Boolean 'bad' flags in the order of :data:`REASONS` for params ``p`` (arrays, one variant)."""
     xp = xp_of(p.wheel_radius, p.track)
     r = p.wheel_radius
-    pitch, bogie, ok = flat_pose_xp(p)
-    c = planar_wheel_centres(p, pitch, bogie)
-    dist = lambda a, b: xp.sqrt(xp.sum((a - b) ** 2))  # noqa: E731
+    pitch, bogie, ok, c = flat_centres_xp(p)
     ground = c["rear"][1] - r
-    return (p.track <= p.wheel_width, dist(p.middle_wheel, p.front_wheel) < 1e-9, ~ok,
-            ~((c["rear"][0] < c["middle"][0]) & (c["middle"][0] < c["front"][0])),
-            dist(c["rear"], c["middle"]) < 2.0 * r, dist(c["middle"], c["front"]) < 2.0 * r,
-            0.0 - ground <= 0.0, c["pivot"][1] - ground <= 0.0,
+    order, rm_overlap, mf_overlap = wheel_spacing_checks(c, r)
+    return (p.track <= p.wheel_width, xp.sqrt(xp.sum((p.middle_wheel - p.front_wheel) ** 2)) < 1e-9, ~ok,
+            order, rm_overlap, mf_overlap, 0.0 - ground <= 0.0, c["pivot"][1] - ground <= 0.0,
             ~((grouser_height >= 0.0) & (grouser_height < r)))
 
 
-def flat_qpos_xp(cfg0, p, layout, ground_z=0.0, rear_x=0.0, depth=0.0):
-    """Array form of :func:`flat_qpos` (the rover at rest on flat ground) from params ``p``."""
+def flat_centres_xp(p):
+    """(pitch, bogie angle, solvable, planar wheel centres) of the flat-ground pose (arrays); ``p`` may be
+    rocker-bogie params or the planar equivalent of another family."""
+    pitch, bogie, ok = flat_pose_xp(p)
+    return pitch, bogie, ok, planar_wheel_centres(p, pitch, bogie)
+
+
+def wheel_spacing_checks(c, r):
+    """'bad' flags: wheels out of rear < middle < front order; rear-middle and middle-front wheels overlapping."""
+    xp = xp_of(r, c["rear"])
+    dist = lambda a, b: xp.sqrt(xp.sum((a - b) ** 2))  # noqa: E731
+    return (~((c["rear"][0] < c["middle"][0]) & (c["middle"][0] < c["front"][0])),
+            dist(c["rear"], c["middle"]) < 2.0 * r, dist(c["middle"], c["front"]) < 2.0 * r)
+
+
+def planar_flat_qpos(p_planar, radius, layout, joint_prefix: str, ground_z=0.0, rear_x=0.0, depth=0.0):
+    """qpos of the rover at rest on flat ground from planar geometry ``p_planar`` (array form): root
+    position and pitch, and the planar pivot joints (names starting with ``joint_prefix``) at the bogie angle."""
     import jax.numpy as xp
-    pitch, bogie, _ = flat_pose_xp(p)
-    c = planar_wheel_centres(p, pitch, bogie)
-    q = xp.zeros(layout.nq, dtype=p.wheel_radius.dtype)
+    pitch, bogie, _, c = flat_centres_xp(p_planar)
+    q = xp.zeros(layout.nq, dtype=radius.dtype)
     q = q.at[0].set(rear_x - c["rear"][0])
-    q = q.at[2].set(ground_z + p.wheel_radius - depth - c["rear"][1])
+    q = q.at[2].set(ground_z + radius - depth - c["rear"][1])
     q = q.at[3].set(xp.cos(0.5 * pitch)).at[5].set(xp.sin(0.5 * pitch))
     for name, qadr in zip(layout.suspension_names, layout.suspension_qpos):
-        if name.startswith("bogie"):
+        if name.startswith(joint_prefix):
             q = q.at[qadr].set(bogie)
     return q
 
 
+def flat_qpos_xp(cfg0, p, layout, ground_z=0.0, rear_x=0.0, depth=0.0):
+    """Array form of :func:`flat_qpos` (the rover at rest on flat ground) from params ``p``."""
+    return planar_flat_qpos(p, p.wheel_radius, layout, "bogie", ground_z, rear_x, depth)
+
+
 def wheelbase_xp(cfg0, p):
     """Front minus rear wheel-centre x in the flat-ground pose [m]."""
-    pitch, bogie, _ = flat_pose_xp(p)
-    c = planar_wheel_centres(p, pitch, bogie)
+    c = flat_centres_xp(p)[3]
     return c["front"][0] - c["rear"][0]
 
 

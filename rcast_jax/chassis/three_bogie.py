@@ -384,39 +384,23 @@ def planar_equivalent_xp(cfg0, p) -> _Planar:
 
 
 def array_checks(cfg0, p, grouser_height):
-    from rcast_jax.chassis.rocker_bogie import flat_pose_xp, planar_wheel_centres
-    xp = xp_of(p.wheel_radius, p.track)
+    from rcast_jax.chassis.rocker_bogie import flat_centres_xp, wheel_spacing_checks
     r = p.wheel_radius
-    q = planar_equivalent_xp(cfg0, p)
-    pitch, bog, ok = flat_pose_xp(q)
-    c = planar_wheel_centres(q, pitch, bog)
-    dist = lambda a, b: xp.sqrt(xp.sum((a - b) ** 2))  # noqa: E731
-    return (p.track <= p.wheel_width, p.leg_length <= r, ~ok,
-            ~((c["rear"][0] < c["middle"][0]) & (c["middle"][0] < c["front"][0])),
-            dist(c["rear"], c["middle"]) < 2 * r, dist(c["middle"], c["front"]) < 2 * r,
+    _, _, ok, c = flat_centres_xp(planar_equivalent_xp(cfg0, p))
+    order, rm_overlap, mf_overlap = wheel_spacing_checks(c, r)
+    return (p.track <= p.wheel_width, p.leg_length <= r, ~ok, order, rm_overlap, mf_overlap,
             ~((grouser_height >= 0.0) & (grouser_height < r)))
 
 
 def flat_qpos_xp(cfg0, p, layout, ground_z=0.0, rear_x=0.0, depth=0.0):
-    import jax.numpy as jnp_
-    from rcast_jax.chassis.rocker_bogie import flat_pose_xp, planar_wheel_centres
-    q = planar_equivalent_xp(cfg0, p)
-    pitch, bogie, _ = flat_pose_xp(q)
-    c = planar_wheel_centres(q, pitch, bogie)
-    out = jnp_.zeros(layout.nq, dtype=p.wheel_radius.dtype)
-    out = out.at[0].set(rear_x - c["rear"][0]).at[2].set(ground_z + p.wheel_radius - depth - c["rear"][1])
-    out = out.at[3].set(jnp_.cos(0.5 * pitch)).at[5].set(jnp_.sin(0.5 * pitch))
-    for name, adr in zip(layout.suspension_names, layout.suspension_qpos):
-        if name.startswith("side_pitch"):
-            out = out.at[adr].set(bogie)
-    return out
+    from rcast_jax.chassis.rocker_bogie import planar_flat_qpos
+    return planar_flat_qpos(planar_equivalent_xp(cfg0, p), p.wheel_radius, layout, "side_pitch", ground_z, rear_x,
+                            depth)
 
 
 def wheelbase_xp(cfg0, p):
-    from rcast_jax.chassis.rocker_bogie import flat_pose_xp, planar_wheel_centres
-    q = planar_equivalent_xp(cfg0, p)
-    pitch, bog, _ = flat_pose_xp(q)
-    c = planar_wheel_centres(q, pitch, bog)
+    from rcast_jax.chassis.rocker_bogie import flat_centres_xp
+    c = flat_centres_xp(planar_equivalent_xp(cfg0, p))[3]
     return c["front"][0] - c["rear"][0]
 
 

@@ -37,3 +37,10 @@ def pytree_dataclass(cls: type[T]) -> type[T]:
 
     cls.replace = replace  # type: ignore[attr-defined]
     return cls
+
+
+def stack_host(trees, dtype=None):
+    """Stack a sequence of same-structure pytrees leaf by leaf into numpy arrays with a leading axis (on the
+    host: one ``jax.device_put`` of the result then moves each leaf once)."""
+    import numpy as np
+    return jax.tree_util.tree_map(lambda *x: np.stack([np.asarray(v, dtype=dtype) for v in x]), *trees)

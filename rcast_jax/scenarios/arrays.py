@@ -29,9 +29,9 @@ from rcast_jax.chassis.model import build_rover, with_params
 from rcast_jax.chassis.variants import VariantSpace
 from rcast_jax.contact.soil import SoilContact
 from rcast_jax.core.mjx_import import make_data, mjx
-from rcast_jax.core.pytree import pytree_dataclass
+from rcast_jax.core.pytree import pytree_dataclass, stack_host
 from rcast_jax.scenarios import conditions as cond
-from rcast_jax.scenarios.rover_runs import FLAGS, Env, env_rollout
+from rcast_jax.scenarios.rover_runs import FLAGS, Env, env_rollout, make_kernel
 from rcast_jax.terrain.profile import FAR, ProfileTerrain
 from rcast_jax.terramechanics import Wheel
 
@@ -102,7 +102,7 @@ class Variant:
 def soil_table(soils) -> object:
     """The soils stacked into one Soil with a leading axis (one transfer; names unified so they batch)."""
     soils = [s.replace(name="soil") for s in soils]
-    return jax.device_put(jax.tree_util.tree_map(lambda *x: np.stack([np.asarray(v) for v in x]), *soils))
+    return jax.device_put(stack_host(soils))
 
 
 @functools.lru_cache(maxsize=16)
@@ -157,10 +157,13 @@ def build_variants(space: VariantSpace, rows) -> Variant:
 def build_envs(plan: Plan, rows, soils=None, heights=None) -> Env:
     """The batched environments of ``plan`` for rows (N, P): leading axes (N, S, A) for the soil scenarios
     (soils x conditions), (N,) for the step climb at ``heights`` (N,) [m]."""
-    vs = build_variants(plan.space, rows)
+    return _envs_from(plan, build_variants(plan.space, rows), rows.dtype, soils, heights)
+
+
+def _envs_from(plan: Plan, vs: Variant, dtype, soils=None, heights=None) -> Env:
     if plan.scenario == "step_climb":
         return jax.vmap(lambda v, h: _step_env(plan, v, h))(vs, heights)
-    angles = jnp.asarray(plan.conditions(), dtype=rows.dtype)
+    angles = jnp.asarray(plan.conditions(), dtype=dtype)
     slip = plan.p.get("slip", 0.0) if plan.scenario == "drawbar_pull" else 0.0
     per_soil = lambda v, s: jax.vmap(lambda a: _soil_env(v, s, a, slip))(angles)  # noqa: E731
     return jax.vmap(lambda v: jax.vmap(lambda s: per_soil(v, s))(soils))(vs)
@@ -211,7 +214,6 @@ def stage(plan: Plan, rows, soils=None) -> dict:
     paths round alike), reduce to metrics. The step climb and the tip-over are one program each."""
     if plan.scenario not in SOIL_SCENARIOS:
         return _stage_jit(plan, rows, soils)
-    from rcast_jax.scenarios.rover_runs import make_kernel
     envs, vs = _soil_envs_jit(plan, rows, soils)
     out, _ = make_kernel(plan.space.base, plan.settings)[0](envs)
     return _soil_post_jit(plan, out, vs)
@@ -220,7 +222,7 @@ def stage(plan: Plan, rows, soils=None) -> dict:
 @functools.partial(jax.jit, static_argnums=(0,))
 def _soil_envs_jit(plan: Plan, rows, soils):
     vs = build_variants(plan.space, rows)
-    envs = build_envs(plan, rows, soils)
+    envs = _envs_from(plan, vs, rows.dtype, soils)
     return jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[3:]), envs), vs
 
 
@@ -234,7 +236,7 @@ def _soil_post_jit(plan: Plan, out: dict, vs: Variant) -> dict:
 
 
 def _soil_metrics(plan: Plan, rows, soils, vs: Variant) -> dict:
-    return _soil_reduce(plan, _rollout_batch(plan, build_envs(plan, rows, soils)), vs)
+    return _soil_reduce(plan, _rollout_batch(plan, _envs_from(plan, vs, rows.dtype, soils)), vs)
 
 
 def _soil_reduce(plan: Plan, r: dict, vs: Variant) -> dict:

@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from rcast_jax.chassis import build_rover, families, with_params
-from rcast_jax.core.pytree import pytree_dataclass
+from rcast_jax.core.pytree import pytree_dataclass, stack_host
 from rcast_jax.sim.control import actuator_controls, hold_gains
 from rcast_jax.sim.step import initial_data, step
 
@@ -162,7 +162,7 @@ def _env_rollout(cfg0, settings: DriveSettings):
 def stack_envs(envs: list[Env]) -> Env:
     """Stack per-environment pytrees on the host and send each leaf once (the per-variant path; sweeps build
     their batches from arrays instead, :mod:`rcast_jax.scenarios.arrays`)."""
-    return jax.device_put(jax.tree_util.tree_map(lambda *x: np.stack([np.asarray(v) for v in x]), *envs))
+    return jax.device_put(stack_host(envs))
 
 
 def flag_names(codes) -> list:

@@ -30,7 +30,7 @@ from rcast_jax.core.mjx_import import put_model
 from rcast_jax import terrain as terrain_lib
 from rcast_jax.chassis.model import Layout, Rover
 from rcast_jax.contact.soil import SoilContact
-from rcast_jax.core.pytree import pytree_dataclass
+from rcast_jax.core.pytree import pytree_dataclass, stack_host
 from rcast_jax.sim.step import initial_data, step
 from rcast_jax.terramechanics import ModelSpec, Soil, Wheel, steady_state
 from rcast_jax.wheeldata import WheelDataset
@@ -100,9 +100,8 @@ def make_cases(soils: Sequence[Soil], wheels: Sequence[Wheel], loads, slips, set
     idx = [a.reshape(-1) for a in np.meshgrid(*[np.arange(k) for k in shape], indexing="ij")]
     si, wi, li, pi, ti = idx
     e = np.random.default_rng(settings.seed).standard_normal((len(si), 3)) * settings.variability
-    host = lambda tree: jax.tree_util.tree_map(lambda *x: np.stack([np.asarray(v, dtype=float) for v in x]), *tree)  # noqa: E731
-    soil_tab = host([sl.replace(name="soil") for sl in soils])
-    wheel_tab = host(list(wheels))
+    soil_tab = stack_host([sl.replace(name="soil") for sl in soils], dtype=float)
+    wheel_tab = stack_host(list(wheels), dtype=float)
     soil_b = jax.tree_util.tree_map(lambda x: x[si], soil_tab)
     soil_b = soil_b.set(k_phi=soil_b.k_phi * (1 + e[:, 0]), cohesion=soil_b.cohesion * (1 + e[:, 1]),
                         friction_angle_deg=soil_b.friction_angle_deg * (1 + e[:, 2]))

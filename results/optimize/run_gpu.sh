@@ -10,15 +10,15 @@ source .gpu/gpu_env.sh
 export RCAST_COMPILE_CACHE=0   # cold compiles: the wall times include them
 { nvidia-smi --query-gpu=name,memory.total --format=csv; python3 -c "import jax; print(jax.__version__, jax.devices())"; } \
     > "$OUT/gpu.txt" 2>&1
-stage() {  # name, timeout, command...
+stage() {  # name, timeout, rcast arguments...
     local name=$1 limit=$2; shift 2
     local t0=$(date +%s.%N)
-    timeout "$limit" "$@" > "$OUT/$name.log" 2>&1
+    timeout "$limit" python3 -m rcast_jax.cli.main "$@" > "$OUT/$name.log" 2>&1
     local rc=$?
     echo "$name rc=$rc wall_s=$(python3 -c "import sys; print(round(float(sys.argv[2]) - float(sys.argv[1]), 1))" "$t0" "$(date +%s.%N)")" >> "$OUT/walls.txt"
 }
-stage sweep10k 150 rcast sweep sweeps/rb_optimize_10k.toml --out "$OUT/sweep10k"
-stage opt256 240 rcast optimize sweeps/rb_optimize_10k.toml --out "$OUT/opt256" --sweep "$OUT/sweep10k"
-stage optbudget 150 rcast optimize sweeps/rb_optimize_10k_budget.toml --out "$OUT/optbudget" --sweep "$OUT/sweep10k"
+stage sweep10k 150 sweep sweeps/rb_optimize_10k.toml --out "$OUT/sweep10k"
+stage opt256 240 optimize sweeps/rb_optimize_10k.toml --out "$OUT/opt256" --sweep "$OUT/sweep10k"
+stage optbudget 150 optimize sweeps/rb_optimize_10k_budget.toml --out "$OUT/optbudget" --sweep "$OUT/sweep10k"
 rm -f "$OUT"/*/state.npz
 rm -rf "$OUT/sweep10k/shards"
