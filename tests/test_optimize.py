@@ -249,6 +249,8 @@ def test_optimize_cli_resumes_writes_designs_and_report(tmp_path):
     assert c["gradient_rows"] == 2 * 3 and c["gradient_cost_ratio"] > 0
     assert c["env_steps"] == pytest.approx(c["forward_env_steps_per_design"] * (c["forward_rows"] + c["gradient_cost_ratio"]
                                                                                 * c["gradient_rows"]))
+    assert set(whole["gradient_trust"]) == {"drawbar_pull.drawbar_pull_over_weight", "step_quasistatic.mu_needed",
+                                            "mass_kg"}
     html = (tmp_path / "whole" / "report.html").read_text()
     assert html.count("data:image/png;base64,") >= 2 and "rcast optimize" in html
 

@@ -50,6 +50,19 @@ from rcast_jax.core.errors import ConfigError
 from rcast_jax.design import sampling
 from rcast_jax.design.sweepfile import SweepSpec
 
+# Whether and why each differentiable scenario's gradient is trustworthy (written into optimize.json and the report
+# for the columns a run uses; tests/test_optimize.py checks each against central differences in float64).
+GRADIENT_TRUST = {
+    "drawbar_pull": "smooth: soft-soil stress integrals of sinkage, slip and wheel geometry in an explicit rollout "
+                    "that settles to a steady pull at the imposed slip; exact for the simulated rollout",
+    "flat_drive": "smooth: soft-soil stress integrals in an explicit rollout; the torque limit (a clip) makes it "
+                  "piecewise smooth where a motor saturates; exact for the simulated rollout, noisy if it is long "
+                  "and chaotic",
+    "tipover": "smooth except where the limiting support edge or the min of the two angles switches (a kink)",
+    "step_quasistatic": "implicit-function gradient of the quasi-static root; a kink where the critical point of "
+                        "the climb changes",
+    "mass_kg": "linear in the masses",
+}
 BACKTRACK = 8  # halvings of a step that lands on impossible geometry
 FORWARD_TIMINGS = 3  # timed forward calls for the gradient's cost ratio
 
@@ -341,7 +354,9 @@ def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir:
     checks["designs"] = [f"optimised #{d['rank']}" for d in designs] + (["sweep best"] if len(check_rows) > len(designs)
                                                                        else [])
     from rcast_jax.io import provenance
+    trust = {c: GRADIENT_TRUST[c.split(".")[0] if "." in c else c] for c in o.columns()}
     summary = {"name": spec.name, "complete": True, "config_hash": key, "optimize": spec.optimize_json(),
+               "gradient_trust": trust,
                "objective": [list(x) for x in o.objective], "constraints": [list(x) for x in o.constraints],
                "best": designs, "checks": checks, "cost": env,
                "history": {k: v.tolist() for k, v in hist.items()}, "wall_s": time.time() - t_start,

@@ -122,6 +122,7 @@ def write_report(spec, summary: dict, out: Path, sweep_dir=None):
                     f"{cost['gradient_rows']} gradient evaluations at {cost['gradient_cost_ratio']:.3g} x a forward "
                     f"pass, measured in this run; {cost['forward_env_steps_per_design']} env-steps per forward "
                     "evaluation).")]
+    blocks += [("table", (["column", "gradient"], [[c, t] for c, t in summary.get("gradient_trust", {}).items()]))]
     sw = summary.get("sweep")
     if sw:
         rows = [["sweep (best feasible)", sw.get("best_objective", float("nan")), sw["variants"], sw["env_steps"], 1.0],
