@@ -110,13 +110,15 @@ objective = "drawbar_pull.drawbar_pull_over_weight:max"
 @pytest.mark.slow
 def test_every_objective_gradient_matches_central_differences(tmp_path):
     """Every metric column an objective or constraint may read (drawbar pull, drive speed, slip, sinkage,
-    power, cost of transport, tip-over angles, COM height, step friction, mass): reverse-mode gradients
+    power, cost of transport, tip-over angles, COM height, ground clearance, wheelbase, stowed envelope, step
+    friction, mass): reverse-mode gradients
     with respect to the parameter row (grouser count relaxed) equal central differences, float64."""
     spec = load_sweep(_sweep_file(tmp_path, OBJ_BODY))
     cols_all = ["drawbar_pull.drawbar_pull_N", "drawbar_pull.drawbar_pull_over_weight", "drawbar_pull.sinkage_m",
                 "flat_drive.speed_m_s", "flat_drive.slip", "flat_drive.sinkage_m", "flat_drive.power_W",
                 "flat_drive.cost_of_transport", "tipover.tipover_lateral_deg", "tipover.tipover_longitudinal_deg",
-                "tipover.com_height_m", "step_quasistatic.mu_needed", "mass_kg"]
+                "tipover.com_height_m", "tipover.ground_clearance_m", "tipover.wheelbase_m", "tipover.stowed_length_m",
+                "tipover.stowed_height_m", "step_quasistatic.mu_needed", "mass_kg"]
     spec = spec.__class__(**{**spec.__dict__, "optimize": spec.optimize.__class__(
         **{**spec.optimize.__dict__, "objective": tuple((c, 1.0) for c in cols_all)})})
     prob = opt.make_problem(spec, relax=True)

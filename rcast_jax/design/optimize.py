@@ -18,8 +18,9 @@ Which objectives carry trustworthy gradients (the file loader refuses the others
 - ``step_quasistatic.mu_needed``: the quasi-static friction needed to climb a step
   (:mod:`rcast_jax.analysis.quasistatic_xp`), smooth in the geometry except where the critical point
   of the climb changes (a kink); gradients by the implicit function theorem.
-- ``tipover.*`` (static tip-over angles, COM height) and ``mass_kg``: forward kinematics of the flat pose,
-  smooth except where the limiting support edge changes (min of angles).
+- ``tipover.*`` (static tip-over angles, COM height; ground clearance, wheelbase, track, stowed envelope)
+  and ``mass_kg``: forward kinematics of the flat pose, smooth except where the limiting support edge or
+  the extreme point changes (min / max: kinks).
 - not differentiated: ``step_climb.*`` (rigid impacts, a bisection of success/failure) and
   ``slope_climb.*`` (the largest angle of a grid): step functions of the design. They are re-run on the
   final designs as checks (every scenario of the file is).
@@ -58,7 +59,8 @@ GRADIENT_TRUST = {
     "flat_drive": "smooth: soft-soil stress integrals in an explicit rollout; the torque limit (a clip) makes it "
                   "piecewise smooth where a motor saturates; exact for the simulated rollout, noisy if it is long "
                   "and chaotic",
-    "tipover": "smooth except where the limiting support edge or the min of the two angles switches (a kink)",
+    "tipover": "smooth except where the limiting support edge or the min of the two angles switches (a kink); "
+               "clearance, wheelbase, track and envelope are piecewise linear (min / max over points)",
     "step_quasistatic": "implicit-function gradient of the quasi-static root; a kink where the critical point of "
                         "the climb changes",
     "mass_kg": "linear in the masses",

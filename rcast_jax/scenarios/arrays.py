@@ -305,10 +305,13 @@ def _step_climb(plan: Plan, vs: Variant) -> dict:
 
 
 def _tipover(plan: Plan, vs: Variant) -> dict:
-    """Static tip-over angles from the support polygon and the centre of mass of the flat-ground pose
-    (forward kinematics in MJX; the per-variant path uses C MuJoCo's mj_kinematics and mj_comPos)."""
+    """Static tip-over angles from the support polygon and the centre of mass of the flat-ground pose, and the
+    pose's static geometry (clearance, wheelbase, track, envelope) (forward kinematics in MJX; the per-variant
+    path uses C MuJoCo's mj_kinematics and mj_comPos)."""
+    from rcast_jax.chassis.envelope import frame_bodies, static_geometry
     rover0 = _rover(plan.space.base)
     lay = rover0.layout
+    frames = frame_bodies(lay, rover0.mx.nbody)
 
     def one(v: Variant):
         rover = with_params(rover0, plan.space.base, v.params)
@@ -322,8 +325,10 @@ def _tipover(plan: Plan, vs: Variant) -> dict:
         x_f, x_r = jnp.max(contacts[:, 0]), jnp.min(contacts[:, 0])
         lat = jnp.degrees(jnp.arctan2(jnp.minimum(y_l - com[1], com[1] - y_r), h))
         lon = jnp.degrees(jnp.arctan2(jnp.minimum(x_f - com[0], com[0] - x_r), h))
+        geo = static_geometry(d.xpos, d.xmat[lay.chassis_body], lay.chassis_body, lay.wheel_body, frames,
+                              v.params.wheel_radius, v.params.wheel_width, v.params.body_com, v.params.body_size)
         return {"tipover_lateral_deg": lat, "tipover_longitudinal_deg": lon, "com_height_m": h,
-                "tipover_min_deg": jnp.minimum(lat, lon)}
+                "tipover_min_deg": jnp.minimum(lat, lon), **geo}
 
     m = jax.vmap(one)(vs)
     return _nan_flagged(m, jnp.zeros_like(vs.code), vs.code)

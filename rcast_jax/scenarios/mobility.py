@@ -198,7 +198,8 @@ def step_climb_mu_needed(cfg, height: float, n: int = 40) -> float:
 def tipover_angles(cfg) -> dict:
     """Static tip-over angles [deg] on flat ground from the support polygon and the centre of mass:
     about a side (lateral) and about the front or rear axle line (longitudinal), atan(edge distance / COM
-    height). The COM is MuJoCo's subtree centre of mass of the flat-ground pose."""
+    height). The COM is MuJoCo's subtree centre of mass of the flat-ground pose. Also the static geometry of
+    that pose (:func:`rcast_jax.chassis.envelope.static_geometry`: clearance, wheelbase, track, envelope)."""
     import mujoco
 
     from rcast_jax.chassis import mj_model
@@ -217,8 +218,14 @@ def tipover_angles(cfg) -> dict:
     lateral = math.degrees(math.atan2(min(y_left - com[1], com[1] - y_right), h))
     longitudinal = math.degrees(math.atan2(min(x_front - com[0], com[0] - x_rear), h))
     del mj_model
+    from rcast_jax.chassis.envelope import frame_bodies, static_geometry
+    lay = rover.layout
+    geo = static_geometry(d.xpos.copy(), d.xmat[lay.chassis_body].reshape(3, 3), lay.chassis_body, lay.wheel_body,
+                          frame_bodies(lay, m.nbody), cfg.wheel_radius, cfg.wheel_width, np.asarray(cfg.body_com),
+                          np.asarray(cfg.body_size))
     return {"tipover_lateral_deg": lateral, "tipover_longitudinal_deg": longitudinal,
-            "com_height_m": float(h), "tipover_min_deg": min(lateral, longitudinal)}
+            "com_height_m": float(h), "tipover_min_deg": min(lateral, longitudinal),
+            **{k: float(v) for k, v in geo.items()}}
 
 
 def _finish(res: dict) -> dict:
