@@ -79,7 +79,8 @@ def test_divergence_is_flagged_and_does_not_poison_the_batch():
 
 REG_PARAMS = {"step_descent": {"points": 5, "step_height_m": 0.06}, "slope_climb": {"angles": 2, "duration_s": 0.5},
               "step_climb": {"heights": 2, "duration_s": 0.5}, "flat_drive": {"duration_s": 0.5},
-              "drawbar_pull": {"duration_s": 0.5}, "single_wheel_testbed": {"slips": 3}, "tipover": {}}
+              "drawbar_pull": {"duration_s": 0.5}, "single_wheel_testbed": {"slips": 3}, "tipover": {},
+              "step_quasistatic": {"height_m": 0.1, "points": 10}}
 
 
 @pytest.mark.parametrize("name", registry.names())
