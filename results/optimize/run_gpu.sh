@@ -17,8 +17,8 @@ stage() {  # name, timeout, rcast arguments...
     local rc=$?
     echo "$name rc=$rc wall_s=$(python3 -c "import sys; print(round(float(sys.argv[2]) - float(sys.argv[1]), 1))" "$t0" "$(date +%s.%N)")" >> "$OUT/walls.txt"
 }
-stage sweep10k 150 sweep sweeps/rb_optimize_10k.toml --out "$OUT/sweep10k"
-stage opt256 240 optimize sweeps/rb_optimize_10k.toml --out "$OUT/opt256" --sweep "$OUT/sweep10k"
-stage optbudget 150 optimize sweeps/rb_optimize_10k_budget.toml --out "$OUT/optbudget" --sweep "$OUT/sweep10k"
+stage sweep10k 110 sweep sweeps/rb_optimize_10k.toml --out "$OUT/sweep10k"
+stage opt256 200 optimize sweeps/rb_optimize_10k.toml --out "$OUT/opt256" --sweep "$OUT/sweep10k"
+stage optbudget 120 optimize sweeps/rb_optimize_10k_budget.toml --out "$OUT/optbudget" --sweep "$OUT/sweep10k"
 rm -f "$OUT"/*/state.npz
 rm -rf "$OUT/sweep10k/shards"
