@@ -185,14 +185,13 @@ def _check_known(tmp_path):
 
 def test_batched_starts_give_the_answers_of_one_start_at_a_time(tmp_path):
     """Three starts optimised in one batch end where each ends when optimised alone (float64)."""
-    body = KNOWN.replace("starts = 3", "starts = 3").replace("steps = 250", "steps = 30")
-    spec3 = load_sweep(_sweep_file(tmp_path, body, "b3"))
+    body = KNOWN.replace("steps = 250", "steps = 30")
+    spec3 = load_sweep(_sweep_file(tmp_path, body.replace("keep = 3", "keep = 6"), "b3"))  # every start's designs
     spec1 = load_sweep(_sweep_file(tmp_path, body.replace("starts = 3", "starts = 1").replace("keep = 3", "keep = 1"),
                                    "b1"))
     u0 = np.array([[0.1], [0.5], [0.9]])
     s3 = opt.run_optimize(spec3, tmp_path / "o3", initial=u0)
-    batched = {round(d["params"]["body_com.x"], 6): d for d in s3["best"]}
-    assert len(batched) == 3
+    assert len({round(d["params"]["body_com.x"], 6) for d in s3["best"]}) >= 3
     for i in range(3):
         s1 = opt.run_optimize(spec1, tmp_path / f"o1_{i}", initial=u0[i:i + 1])
         d1 = s1["best"][0]
