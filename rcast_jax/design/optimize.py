@@ -119,10 +119,15 @@ def terms(problem: Problem, rows, soils):
     """(J (N,), G (N, K) scaled constraint values (<= 0: satisfied), columns)."""
     import jax.numpy as jnp
     cols = columns(problem, rows, soils)
-    j = sum(w * cols[c] for c, w in problem.objective)
-    g = [((cols[c] - b) if op == "<=" else (b - cols[c])) / s for c, op, b, s in problem.constraints]
-    g = jnp.stack(g, axis=-1) if g else jnp.zeros(j.shape + (0,), j.dtype)
-    return j, g, cols
+    return (*objective_terms(cols, problem.objective, problem.constraints, jnp), cols)
+
+
+def objective_terms(cols: dict, objective, constraints, xp):
+    """(J, G) from metric columns: J = sum(weight * column), G[..., k] the k-th constraint scaled by its
+    bound (<= 0: satisfied); ``xp`` = jax.numpy in the optimiser, numpy for a finished sweep's table."""
+    j = sum(w * cols[c] for c, w in objective)
+    g = [((cols[c] - b) if op == "<=" else (b - cols[c])) / s for c, op, b, s in constraints]
+    return j, (xp.stack(g, axis=-1) if g else xp.zeros(j.shape + (0,), j.dtype))
 
 
 def _loss(problem, u, lam, rho, jscale, lo, hi, soils):
@@ -365,7 +370,8 @@ def run_optimize(spec: SweepSpec, out: Path, progress=None, log=None, sweep_dir:
                "device": str(jax.devices()[0].device_kind), "provenance": provenance(seed=spec.seed)}
     if sweep_cmp is not None:
         summary["sweep"] = sweep_cmp
-    _write_json(out / "optimize.json", summary)
+    from rcast_jax.design.sweep import _write_json
+    _write_json(out / "optimize.json", summary, default=_json_default)
     from rcast_jax.design.optreport import write_report
     summary["report"] = [str(p) for p in write_report(spec, summary, out, sweep_dir)]
     return summary
@@ -453,7 +459,8 @@ def sweep_table(spec: SweepSpec, sweep_dir) -> dict:
     t = pq.read_table(sweep_dir / "results.parquet").to_pydict()
     o = spec.optimize
     if [p[0] for p in man["sweep"]["parameters"]] != [p[0] for p in spec.parameters]:
-        raise ConfigError(sweep_dir, "manifest.json", "sweeps another parameter space", ", ".join(space_names(spec)))
+        raise ConfigError(sweep_dir, "manifest.json", "sweeps another parameter space",
+                          ", ".join(p[0] for p in spec.parameters))
     vid = np.asarray(t["variant_id"])
     n = int(vid.max()) + 1
     cnt = np.bincount(vid, minlength=n)
@@ -464,26 +471,14 @@ def sweep_table(spec: SweepSpec, sweep_dir) -> dict:
 
     cols = {c: per_variant(c) for c in o.columns()}
     valid = np.bincount(vid, weights=np.asarray(t["valid"], dtype=float), minlength=n) == cnt
-    j = sum(w * cols[c] for c, w in o.objective)
-    g = np.stack([((cols[c] - b) if op == "<=" else (b - cols[c])) / s for c, op, b, s in o.constraints], axis=-1) \
-        if o.constraints else np.zeros((n, 0))
+    j, g = objective_terms(cols, o.objective, o.constraints, np)
     params = {p[0]: per_variant(p[0]) for p in spec.parameters}
-    steps = sum(_plan_steps(spec, sc) for sc in man["sweep"]["scenarios"]) * n
+    from rcast_jax.design.sweep import plans_for
+    plans = {p.scenario: p for p in plans_for(spec)[1]}
+    steps = sum(plans[sc].steps_per_variant(len(spec.soils)) for sc in man["sweep"]["scenarios"]) * n
     return {"j": j, "g": g, "feasible": _feasible(j, g, np.where(valid, 0, 1)), "columns": cols, "params": params,
             "n": n, "env_steps": steps, "scenarios": man["sweep"]["scenarios"], "hash": man.get("config_hash"),
             "wall_s": _sweep_wall(sweep_dir)}
-
-
-def space_names(spec) -> list:
-    return [p[0] for p in spec.parameters]
-
-
-def _plan_steps(spec, sc) -> int:
-    from rcast_jax.chassis import load_chassis
-    from rcast_jax.chassis.variants import VariantSpace
-    from rcast_jax.scenarios.arrays import Plan
-    plan = Plan.make(VariantSpace(load_chassis(spec.chassis), tuple(space_names(spec))), sc, spec.scenario_params[sc])
-    return plan.steps_per_variant(len(spec.soils))
 
 
 def _sweep_wall(sweep_dir: Path):
@@ -510,12 +505,6 @@ def compare_with_sweep(spec: SweepSpec, sweep_dir, designs: list, env_steps: flo
         res["objective_gain"] = float(opt_best["objective"] - st["j"][best])
     res["env_steps_ratio"] = float(env_steps / st["env_steps"]) if st["env_steps"] else None
     return res
-
-
-def _write_json(path: Path, obj) -> None:
-    tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2, default=_json_default))
-    os.replace(tmp, path)
 
 
 def _json_default(x):

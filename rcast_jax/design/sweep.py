@@ -314,9 +314,10 @@ def assemble(out: Path, n_shards: int, spec: SweepSpec) -> None:
     os.replace(tmp, out / "results.parquet")
 
 
-def _write_json(path: Path, obj) -> None:
+def _write_json(path: Path, obj, default=str) -> None:
+    """JSON written atomically (temporary name, then rename)."""
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2, default=str))
+    tmp.write_text(json.dumps(obj, indent=2, default=default))
     os.replace(tmp, path)
 
 
