@@ -24,14 +24,19 @@ def sign_changes(f, a, b, n=2000):
     return [brentq(f, x0, x1) for x0, x1 in zip(grid[:-1], grid[1:]) if f(x0) * f(x1) < 0]
 
 
-def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0, r_s=None, n=None, cohesion=None, tan_phi=None):
+def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0, r_s=None, n=None, cohesion=None, tan_phi=None,
+                  sigma_factor=None, sigma_extra=None, tau_factor=1.0, K=None):
     """Wong-Reece (Fz, Fx, T) by adaptive quadrature, from the textbook equations. ``r_s``: the shear surface's
     radius (lug_tip_shear: shear displacement and shear terms at r_s, normal stress at r); ``n``: the sinkage
     exponent to use instead of the soil's (slip_sinkage); ``cohesion``, ``tan_phi``: the Mohr-Coulomb strength
-    of the shear surface, tau_max = cohesion + sigma tan_phi, instead of the soil's (rim_interface)."""
+    of the shear surface, tau_max = cohesion + sigma tan_phi, instead of the soil's (rim_interface);
+    ``sigma_factor(theta)``, ``sigma_extra(theta)``: sigma -> sigma factor + extra (the extra normal stress adds
+    to the normal terms only); ``tau_factor``: a factor on tau_max; ``K``: the shear modulus instead of the
+    soil's (the discovery's correction terms)."""
     r_s = r if r_s is None else r_s
     n, kc, kphi = float(soil.n) if n is None else float(n), float(soil.k_c), float(soil.k_phi)
-    c, phi, K = float(soil.cohesion), math.radians(float(soil.friction_angle_deg)), float(soil.shear_modulus)
+    c, phi, K = (float(soil.cohesion), math.radians(float(soil.friction_angle_deg)),
+                 float(soil.shear_modulus) if K is None else float(K))
     c = c if cohesion is None else float(cohesion)
     tan_phi = math.tan(phi) if tan_phi is None else float(tan_phi)
     c1 = float(soil.theta_m_c1)
@@ -43,18 +48,20 @@ def ref_integrals(soil, r, b, h, s, c2=0.0, c3=0.0, r_s=None, n=None, cohesion=N
     def sigma(t):
         te = t if t >= tm else tf - (t - tr) * (tf - tm) / (tm - tr)
         base = math.cos(te) - math.cos(tf)
-        return (kc / b + kphi) * r ** n * (base ** n if base > 0 else 0.0)
+        sig = (kc / b + kphi) * r ** n * (base ** n if base > 0 else 0.0)
+        return sig * (1.0 if sigma_factor is None else sigma_factor(t))
 
     def tau(t):
         j = r_s * ((tf - t) - kap * (math.sin(tf) - math.sin(t)))
-        return (c + sigma(t) * tan_phi) * math.copysign(1 - math.exp(-abs(j) / K), j)
+        return tau_factor * (c + sigma(t) * tan_phi) * math.copysign(1 - math.exp(-abs(j) / K), j)
 
     jf = lambda t: (tf - t) - kap * (math.sin(tf) - math.sin(t))  # noqa: E731
-    pts = [tm] + sign_changes(jf, tr, tf)  # shear reversal (skid): where j changes sign inside the arc
+    pts = [tm] + ([0.0] if sigma_extra is not None else []) + sign_changes(jf, tr, tf)  # shear reversal (skid): where j changes sign inside the arc
     opts = dict(epsabs=0.0, epsrel=1e-12, limit=400, points=pts)
     q = lambda f: integrate.quad(f, tr, tf, **opts)[0]  # noqa: E731
-    fz = b * (r * q(lambda t: sigma(t) * math.cos(t)) + r_s * q(lambda t: tau(t) * math.sin(t)))
-    fx = b * (r_s * q(lambda t: tau(t) * math.cos(t)) - r * q(lambda t: sigma(t) * math.sin(t)))
+    sig_n = sigma if sigma_extra is None else (lambda t: sigma(t) + sigma_extra(t))  # noqa: E731
+    fz = b * (r * q(lambda t: sig_n(t) * math.cos(t)) + r_s * q(lambda t: tau(t) * math.sin(t)))
+    fx = b * (r_s * q(lambda t: tau(t) * math.cos(t)) - r * q(lambda t: sig_n(t) * math.sin(t)))
     tq = r_s * r_s * b * q(tau)
     return fz, fx, tq
 

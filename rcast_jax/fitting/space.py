@@ -86,7 +86,7 @@ BASE_TRANSFORMS = {
 def transform_for(name: str) -> Transform:
     if name in BASE_TRANSFORMS:
         return BASE_TRANSFORMS[name]
-    for e in effects_lib.registry().values():
+    for e in effects_lib.all_effects().values():  # named effects and the discovery's correction terms
         for p in e.params:
             if p.name == name:
                 return Transform("logit", lo=p.lo, hi=p.hi)

@@ -11,6 +11,9 @@ default, physical range, unit) and source. An effect acts through up to three ho
 * ``shear_strength(c, tan_phi, phi, wheel, p) -> (c_eff, tan_phi_eff)``   (Mohr-Coulomb strength of the shear
   surface: tau_max = c_eff + sigma tan_phi_eff; the soil's own c and phi still govern soil failure elsewhere,
   e.g. the lug and bulldozing wedges)
+* ``stress_scale(theta, theta_f, theta_m, s, h, wheel, p) -> (f_sigma, f_tau)``   (factors on the normal stress
+  and the shear strength at each node of the arc)
+* ``shear_modulus(K, s, p) -> K``              (Janosi-Hanamoto shear modulus)
 
 ``p`` maps the effect's parameter names to values (taken from the soil). A new effect is one new
 entry here; the fitting and discovery layers iterate over the registry.
@@ -52,6 +55,8 @@ class Effect:
     forces: Callable | None = None
     shear_radius: Callable | None = None
     shear_strength: Callable | None = None
+    stress_scale: Callable | None = None   # (theta, theta_f, theta_m, s, h, wheel, p) -> (f_sigma, f_tau)
+    shear_modulus: Callable | None = None  # (K, s, p) -> K
     uses_lugs: bool = False  # its force hook reads the lug quadrature (theta_g, weights_g, shear_mobilisation_g)
 
     @property
@@ -254,16 +259,30 @@ def effect_names() -> tuple[str, ...]:
     return tuple(_REGISTRY)
 
 
+def all_effects() -> dict[str, Effect]:
+    """The named effects and the discovery's correction terms (terramechanics/terms.py), in that order."""
+    from rcast_jax.terramechanics.terms import terms
+    return {**_REGISTRY, **terms()}
+
+
+def all_names() -> tuple[str, ...]:
+    """Named effects then correction terms: the order in which a ModelSpec applies them."""
+    return tuple(all_effects())
+
+
 def get(name: str) -> Effect:
-    if name not in _REGISTRY:
+    """A named effect or a correction term by name."""
+    known = all_effects()
+    if name not in known:
         raise KeyError(f"unknown effect {name!r}; known: {', '.join(_REGISTRY)}")
-    return _REGISTRY[name]
+    return known[name]
 
 
 def check_names(names, source: str = "--effects"):
     from rcast_jax.core.errors import ConfigError
+    known = all_effects()
     for n in names:
-        if n not in _REGISTRY:
+        if n not in known:
             raise ConfigError(source, n, "is not a known effect", ", ".join(_REGISTRY))
     return tuple(names)
 

@@ -53,7 +53,7 @@ class ModelSpec:
 
     def __post_init__(self):
         effects_lib.check_names(self.effects)
-        order = tuple(n for n in effects_lib.effect_names() if n in self.effects)
+        order = tuple(n for n in effects_lib.all_names() if n in self.effects)
         object.__setattr__(self, "effects", order)
 
 
@@ -221,6 +221,15 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     theta_e = jnp.where(theta < theta_m, theta_f - (theta - theta_r) * (theta_f - theta_m) / span, theta)
     k_eq = soil.k_c / b + soil.k_phi
     sigma = k_eq * safe_pow(r, n) * safe_pow(jnp.cos(theta_e) - jnp.cos(theta_f), n)
+    f_tau = 1.0  # correction terms (terms.py) may scale the normal stress and the shear strength on the arc
+    for e in enabled:
+        if e.stress_scale is not None:
+            f_s, f_t = e.stress_scale(theta, theta_f, theta_m, s, h, wheel, p)
+            sigma, f_tau = sigma * f_s, f_tau * f_t
+    k_shear = soil.shear_modulus
+    for e in enabled:
+        if e.shear_modulus is not None:
+            k_shear = e.shear_modulus(k_shear, s, p)
 
     r_s = r  # shear-surface radius (the rim; effects may move it, e.g. to the lug tips)
     for e in enabled:
@@ -232,14 +241,14 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     for e in enabled:
         if e.shear_strength is not None:
             c_eff, tan_eff = e.shear_strength(c_eff, tan_eff, phi, wheel, p)
-    tau_max = c_eff + sigma * tan_eff
-    tau = tau_max * mobilisation(j, soil.shear_modulus)
+    tau_max = (c_eff + sigma * tan_eff) * f_tau
+    tau = tau_max * mobilisation(j, k_shear)
     cos_t, sin_t = jnp.cos(theta), jnp.sin(theta)
     fz = b * jnp.sum(weight * (r * sigma * cos_t + r_s * tau * sin_t))
     fx = b * jnp.sum(weight * (r_s * tau * cos_t - r * sigma * sin_t))
     torque = r_s * r_s * b * jnp.sum(weight * tau)
     j_y = r * kappa * (theta_f - theta) * jnp.abs(tan_beta)
-    fy = -jnp.sign(tan_beta) * r * b * jnp.sum(weight * tau_max * (-jnp.expm1(-j_y / soil.shear_modulus)))
+    fy = -jnp.sign(tan_beta) * r * b * jnp.sum(weight * tau_max * (-jnp.expm1(-j_y / k_shear)))
 
     th_g = w_g = mob_g = None
     if lugs:
@@ -252,10 +261,10 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
         th_g = jnp.concatenate([pt for pt, _ in lug_panels])
         w_g = jnp.concatenate([pw for _, pw in lug_panels])
         j_g = (r + hg) * ((theta_tip - th_g) - kappa * (jnp.sin(theta_tip) - jnp.sin(th_g)))
-        mob_g = mobilisation(j_g, soil.shear_modulus)
+        mob_g = mobilisation(j_g, k_shear)
     if any(e.forces is not None for e in enabled):
         ctx = _Ctx(radius=r, width=b, sinkage=h, phi=phi, cohesion=soil.cohesion,
-                   unit_weight=soil.density * soil.gravity, shear_modulus=soil.shear_modulus,
+                   unit_weight=soil.density * soil.gravity, shear_modulus=k_shear,
                    grouser_count=wheel.grouser_count, grouser_height=wheel.grouser_height, kappa=kappa, slip=s,
                    theta_f=theta_f, theta_r=theta_r, theta_g=th_g, weights_g=w_g, shear_mobilisation_g=mob_g)
         for e in enabled:
