@@ -258,6 +258,78 @@ def test_bulldozing_is_the_documented_resistance(name, h, k_b):
     assert float(on.torque) == pytest.approx(float(off.torque), rel=1e-12)
 
 
+def ref_skid_wedge(soil, r, b, h, s, c3, k_w):
+    """skid_wedge's documented resistance, evaluated here: R_w = k_w m_w R_b(h), m_w = 1 - exp(-max(-j_e, 0)/K),
+    j_e = r [(theta_f - theta_r) - kappa (sin theta_f - sin theta_r)], theta_f = acos(1 - h/r), theta_r = -c3
+    theta_f, kappa = 1 - s (driving) or 1 / max(1 + s, 0.01) (skid); R_b = b D1 (c h + D2 rho g h^2 / 2) with
+    D1 = cot X + tan(X + phi), D2 = cot X + cot^2 X / cot phi, X = pi/4 - phi/2. Returns (R_w, m_w)."""
+    phi = math.radians(float(soil.friction_angle_deg))
+    x = math.pi / 4 - phi / 2
+    d1 = 1 / math.tan(x) + math.tan(x + phi)
+    d2 = 1 / math.tan(x) + (1 / math.tan(x)) ** 2 / (1 / math.tan(phi))
+    rb = b * d1 * (float(soil.cohesion) * h + d2 * float(soil.density) * float(soil.gravity) * h * h / 2)
+    tf = math.acos(1 - h / r)
+    tr = -c3 * tf
+    kap = (1 - s) if s >= 0 else 1 / max(1 + s, 1e-2)
+    j_e = r * ((tf - tr) - kap * (math.sin(tf) - math.sin(tr)))
+    m = 1 - math.exp(-max(-j_e, 0.0) / float(soil.shear_modulus))
+    return k_w * m * rb, m
+
+
+@pytest.mark.parametrize("name,h,s,c3,k_w,m_range", [("dry_sand", 0.02, -0.3, 0.0, 1.0, (0.3, 0.99)),
+                                                      ("clay", 0.03, -0.12, 0.0, 2.0, (0.05, 0.5)),
+                                                      ("clay", 0.03, -0.05, 0.0, 2.0, (0.0, 0.0)),
+                                                      ("cmu_sand", 0.045, -1.0, 0.3, 0.7, (0.999, 1.0)),
+                                                      ("lete_sand", 0.02, -0.5, 0.4, 1.5, (0.3, 0.999)),
+                                                      ("dry_sand", 0.02, 0.0, 0.3, 1.0, (0.0, 0.0)),
+                                                      ("hit_lss1", 0.02, 0.6, 0.3, 1.0, (0.0, 0.0))])
+def test_skid_wedge_is_the_documented_resistance(name, h, s, c3, k_w, m_range):
+    """skid_wedge's documented resistance (evaluated here from its equation) is exactly what the drawbar pull
+    loses at a given sinkage, with the vertical force and torque unchanged: partly mobilised at small skid,
+    fully for a locked wheel (s = -1, with a rear arc), and exactly zero in driving, at s = 0 and in a skid too
+    small for the rim to slide forward at the exit (clay at s = -0.05: kappa < theta_f / sin theta_f)."""
+    soil = load_soil(name).set(skid_wedge_coefficient=jnp.asarray(k_w), theta_r_c3=jnp.asarray(c3))
+    r, b = 0.1, 0.06
+    wheel = make_wheel(r, b)
+    effects = ("rear_region",) if c3 > 0 else ()
+    on = forces_at_slip(soil, wheel, h, s, spec=ModelSpec(effects=effects + ("skid_wedge",)))
+    off = forces_at_slip(soil, wheel, h, s, spec=ModelSpec(effects=effects))
+    rw, m = ref_skid_wedge(soil, r, b, h, s, c3, k_w)
+    assert m_range[0] <= m <= m_range[1], m
+    if m > 0:
+        assert rw > 0.05
+        assert float(off.drawbar_pull) - float(on.drawbar_pull) == pytest.approx(rw, rel=1e-10)
+    else:
+        assert float(on.drawbar_pull) == float(off.drawbar_pull)
+    assert float(on.vertical_force) == pytest.approx(float(off.vertical_force), rel=1e-12)
+    assert float(on.torque) == pytest.approx(float(off.torque), rel=1e-12)
+
+
+def test_skid_wedge_gradients_match_central_differences():
+    """In skid (where it acts), the steady state with skid_wedge (and slip_sinkage's skid branch) is
+    differentiable in every soil parameter: jax gradients against float64 central differences."""
+    soil = load_soil("cmu_sand").set(skid_wedge_coefficient=jnp.asarray(1.0))
+    wheel = make_wheel(0.058, 0.05)
+    spec = ModelSpec(effects=("slip_sinkage", "skid_wedge"))
+
+    def outputs(values):
+        f = steady_state(soil.set(**values), wheel, 20.0, -0.5, spec=spec)
+        return jnp.stack([f.drawbar_pull, f.sinkage * 1e3])
+
+    names = ("n", "k_phi", "cohesion", "friction_angle_deg", "shear_modulus", "slip_sinkage_n2",
+             "skid_wedge_coefficient")
+    x0 = {k: jnp.asarray(soil.get(k)) for k in names}
+    jac = jax.jacobian(outputs)(x0)
+    for k in names:
+        g = np.asarray(jac[k])
+        h = 1e-6 * max(abs(float(x0[k])), 1e-3)
+        fd = (np.asarray(outputs({**x0, k: x0[k] + h})) - np.asarray(outputs({**x0, k: x0[k] - h}))) / (2 * h)
+        assert np.all(np.isfinite(g)), k
+        np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-7 * np.abs(np.asarray(outputs(x0))).max()
+                                   / max(abs(float(x0[k])), 1e-3), err_msg=k)
+    assert abs(float(jac["skid_wedge_coefficient"][0])) > 0.1  # it does act here
+
+
 def test_smooth_wheel_with_bulldozing_skips_the_lug_quadrature():
     """Only effects that read the lug quadrature (grouser_thrust) pay for it: bulldozing alone adds a handful
     of operations to the base model, grouser_thrust its three lug panels."""
@@ -337,16 +409,22 @@ def test_rim_interface_lateral_force_uses_the_interface_strength():
 
 @pytest.mark.parametrize("effect", effect_names())
 def test_every_effect_changes_the_result_and_vanishes_with_its_parameter(effect):
+    """Each effect changes the steady state in driving or in skid (skid_wedge acts in skid only), and with its
+    parameters at 0 it is exactly the base model at both slips (what the discovery relies on)."""
     from rcast_jax.terramechanics import effects
     soil = load_soil("dry_sand")
     wheel = make_wheel(0.1, 0.05, grouser_count=12, grouser_height=0.008)
-    base = steady_state(soil, wheel, 40.0, 0.4)
-    on = steady_state(soil, wheel, 40.0, 0.4, spec=ModelSpec(effects=(effect,)))
-    assert abs(float(on.drawbar_pull) - float(base.drawbar_pull)) > 1e-3 or \
-        abs(float(on.sinkage) - float(base.sinkage)) > 1e-6
     zeroed = soil.set(**{p.name: jnp.asarray(0.0) for p in effects.get(effect).params})
-    off = steady_state(zeroed, wheel, 40.0, 0.4, spec=ModelSpec(effects=(effect,)))
-    assert float(off.drawbar_pull) == pytest.approx(float(base.drawbar_pull), rel=1e-9, abs=1e-9)
+    changed = []
+    for s in (0.4, -0.4):
+        base = steady_state(soil, wheel, 40.0, s)
+        on = steady_state(soil, wheel, 40.0, s, spec=ModelSpec(effects=(effect,)))
+        changed.append(abs(float(on.drawbar_pull) - float(base.drawbar_pull)) > 1e-3 or
+                       abs(float(on.sinkage) - float(base.sinkage)) > 1e-6)
+        off = steady_state(zeroed, wheel, 40.0, s, spec=ModelSpec(effects=(effect,)))
+        assert float(off.drawbar_pull) == pytest.approx(float(base.drawbar_pull), rel=1e-9, abs=1e-9), s
+        assert float(off.sinkage) == pytest.approx(float(base.sinkage), rel=1e-9, abs=1e-12), s
+    assert any(changed), effect
 
 
 def test_lateral_force_opposes_slip_angle_and_grows_with_it():

@@ -114,14 +114,21 @@ STRESS_PEAK_SHIFT = Effect(
 
 
 # -------------------------------------------------------------------------------------- bulldozing
-def _bulldozing_forces(ctx, p):
-    phi = ctx.phi
+def bulldozing_resistance(width, sinkage, cohesion, phi, unit_weight):
+    """R_b = b D1 (c h + D2 gamma h^2 / 2) [N]: the soil ahead of a blade (a wheel's front face) of depth h
+    pushed into failure, D1 = cot X + tan(X + phi), D2 = cot X + cot^2 X / cot phi, X = pi/4 - phi/2
+    (Hegedus 1960; Wong 2008; Ishigami et al. 2007). ``unit_weight``: rho g [N/m^3]."""
     xc = jnp.pi / 4.0 - phi / 2.0
     cot_xc = 1.0 / jnp.tan(xc)
     d1 = cot_xc + jnp.tan(xc + phi)
     d2 = cot_xc + cot_xc ** 2 / (1.0 / jnp.tan(phi))
-    h = ctx.sinkage
-    rb = p["bulldozing_coefficient"] * ctx.width * d1 * (ctx.cohesion * h + d2 * ctx.unit_weight * h * h / 2.0)
+    h = sinkage
+    return width * d1 * (cohesion * h + d2 * unit_weight * h * h / 2.0)
+
+
+def _bulldozing_forces(ctx, p):
+    rb = p["bulldozing_coefficient"] * bulldozing_resistance(ctx.width, ctx.sinkage, ctx.cohesion, ctx.phi,
+                                                             ctx.unit_weight)
     z = jnp.zeros_like(rb)
     return -rb, z, z, z
 
@@ -135,6 +142,49 @@ BULLDOZING = Effect(
            "Wong, Theory of Ground Vehicles, 4th ed. (2008), bulldozing resistance",
     params=(EffectParam("bulldozing_coefficient", 1.0, 0.0, 5.0, "-", "k_b, 1 = the theory"),),
     forces=_bulldozing_forces,
+)
+
+
+# -------------------------------------------------------------------------------------- skid_wedge
+def skid_wedge_mobilisation(radius, theta_f, theta_r, kappa, shear_modulus):
+    """m_w in [0, 1): how far the soil wedge ahead of a braked wheel is pushed into failure.
+
+    The rim's shear displacement at the exit angle, j_e = r [(theta_f - theta_r) - kappa (sin theta_f -
+    sin theta_r)] (the Wong-Reece displacement accumulated over the whole arc), is negative only in skid past
+    kappa = (theta_f - theta_r) / (sin theta_f - sin theta_r), where the rim slides forward over the soil
+    (shear reversed behind theta_0) and pushes the soil ahead; the
+    wedge is mobilised like the shear, m_w = 1 - exp(-max(-j_e, 0) / K) (Janosi-Hanamoto). In driving and at
+    s = 0, j_e >= 0 (theta - sin theta grows, kappa <= 1), so m_w = 0 exactly; a locked wheel (kappa at its
+    clamp 100) has m_w = 1 to rounding."""
+    j_exit = radius * ((theta_f - theta_r) - kappa * (jnp.sin(theta_f) - jnp.sin(theta_r)))
+    return -jnp.expm1(-jnp.maximum(-j_exit, 0.0) / shear_modulus)
+
+
+def _skid_wedge_forces(ctx, p):
+    m = skid_wedge_mobilisation(ctx.radius, ctx.theta_f, ctx.theta_r, ctx.kappa, ctx.shear_modulus)
+    rb = bulldozing_resistance(ctx.width, ctx.sinkage, ctx.cohesion, ctx.phi, ctx.unit_weight)
+    rw = p["skid_wedge_coefficient"] * m * rb
+    z = jnp.zeros_like(rw)
+    return -rw, z, z, z
+
+
+SKID_WEDGE = Effect(
+    name="skid_wedge",
+    summary="a braked (skidding) wheel pushes a wedge of soil ahead of it, like a bulldozer blade of the "
+            "wheel's sinkage; none in driving",
+    equation="R_w = k_w m_w R_b(h), R_b = b D1 (c h + D2 rho g h^2 / 2) (bulldozing's blade resistance, D1, D2, "
+             "X = pi/4 - phi/2 as there), m_w = 1 - exp(-max(-j_e, 0)/K), j_e = r [(theta_f - theta_r) - kappa "
+             "(sin theta_f - sin theta_r)] the shear displacement at the exit (kappa = 1/(1 + s) in skid, clamped "
+             "at 100): j_e < 0 only in skid, so m_w = 0 for s >= 0 and -> 1 for a locked wheel; subtracted from the "
+             "drawbar pull (horizontal, through the axle: no torque, no vertical force)",
+    source="soil flow beneath towed and braked rigid wheels: a forward-flow zone ahead of the wheel that grows "
+           "with skid, and for a locked wheel a soil wedge pushed ahead like a bulldozer blade (Wong, J. Agric. "
+           "Eng. Res. 12(4):257-269 (1967); Wong & Reece, J. Terramechanics 4(2):7-25 (1967), towed wheels and "
+           "the shear reversal; Wong, Theory of Ground Vehicles, 4th ed. (2008), ch. 2 and 4); blade resistance: "
+           "Hegedus (1960), Wong (2008), Ishigami et al., JFR 24(3):233-250 (2007); mobilisation with the shear "
+           "displacement: Janosi & Hanamoto (1961)",
+    params=(EffectParam("skid_wedge_coefficient", 1.0, 0.0, 5.0, "-", "k_w, 1 = the full blade resistance"),),
+    forces=_skid_wedge_forces,
 )
 
 
@@ -248,7 +298,7 @@ RIM_INTERFACE = Effect(
 )
 
 _REGISTRY: dict[str, Effect] = {e.name: e for e in (SLIP_SINKAGE, GROUSER_THRUST, BULLDOZING, REAR_REGION,
-                                                    STRESS_PEAK_SHIFT, LUG_TIP_SHEAR, RIM_INTERFACE)}
+                                                    STRESS_PEAK_SHIFT, LUG_TIP_SHEAR, RIM_INTERFACE, SKID_WEDGE)}
 
 
 def registry() -> dict[str, Effect]:
