@@ -39,6 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from rcast_jax.core.smath import Z975
+from rcast_jax.discovery import hypotheses as hyp
 from rcast_jax.discovery import stats
 from rcast_jax.fitting import engine
 from rcast_jax.fitting.api import DEFAULT_FREE
@@ -47,6 +48,7 @@ from rcast_jax.fitting.models import SteadyModel
 from rcast_jax.fitting.space import Space
 from rcast_jax.terramechanics import ModelSpec, Soil
 from rcast_jax.terramechanics import effects as effects_lib
+from rcast_jax.terramechanics import terms as terms_lib
 from rcast_jax.wheeldata import MEASURED_COLUMNS, WheelDataset
 
 QUANTITIES = MEASURED_COLUMNS
@@ -63,12 +65,21 @@ class DiscoverySettings:
     min_gain: float = 0.05         # relative held-out improvement at least this
     bic_drop: float = 10.0         # "very strong" evidence (Kass & Raftery 1995)
     quad_check_order: int = 64
+    exclude_effects: tuple = ()    # named effects left out of the candidate set (e.g. to test proposals)
+    proposals: bool = True         # propose correction terms where the named effects leave a gap
+    propose_above: float = 1.25    # ... of more than this held-out gap (noise units)
+    max_terms: int = 2             # terms in a proposal at most
+    hypotheses: bool = True        # rival explanations (swaps, pairs, the proposal) and the next measurement
+    pair_top: int = 4              # pairs among this many best single effects of the first round
+    next_loads: tuple | None = None  # feasible set of the next measurement (None: from the data, see hypotheses)
+    next_slips: tuple | None = None
+    next_trials: int = 3           # repeats planned at the suggested measurement
     fit: engine.FitSettings = engine.FitSettings(starts=4, adam_max_chunks=4)
 
 
 def _all_effect_params():
     names, owner = [], {}
-    for e in effects_lib.registry().values():
+    for e in effects_lib.all_effects().values():  # named effects, then the correction terms
         for p in e.params:
             names.append(p.name)
             owner[p.name] = e.name
@@ -87,7 +98,7 @@ class _Problem:
 def make_problem(base_free) -> _Problem:
     eff_names, owner = _all_effect_params()
     names = tuple(base_free) + tuple(eff_names)
-    return _Problem(model=SteadyModel(ModelSpec(effects=effects_lib.effect_names())), space=Space(names),
+    return _Problem(model=SteadyModel(ModelSpec(effects=effects_lib.all_names())), space=Space(names),
                     owner=tuple(owner.get(n, "") for n in names))
 
 
@@ -103,55 +114,80 @@ def _residuals(problem: _Problem, base, data: FitData, u, mask, fixed):
 
 
 @functools.partial(jax.jit, static_argnames=("problem",))
-def _lm_batch(problem, iters, base, data_b, u0_b, mask_b, fixed_b):
-    """B warm-started LM fits (each with its own training rows and free mask); ``iters`` is traced, so the
-    candidate refits and the longer polish share one compiled program."""
-    def one(data, u0, mask, fixed):
-        res = lambda uu: _residuals(problem, base, data, uu, mask, fixed).reshape(-1)  # noqa: E731
-        lm = engine.levenberg_marquardt(res, u0, iters, free_mask=mask)
-        return lm.u, lm.loss, lm.converged, lm.jacobian.T @ lm.jacobian, jnp.sum(lm.residuals ** 2)
-    return jax.vmap(one)(data_b, u0_b, mask_b, fixed_b)
+def _lm_batch(problem, iters, base, data_b, u0_b, idx_b, valid_b, fixed_b):
+    """B warm-started LM fits, each with its own training rows and free parameters; ``iters`` is traced, so
+    the candidate refits and the longer polish share one compiled program.
 
+    A fit moves only its free parameters, given as K slots (``idx``: indices into u, padded with the dummy
+    index p; ``valid``: 1 for a real slot): the forward-mode Jacobian has K columns instead of one per
+    parameter of the full model (all effects and correction terms: ~25), which is most of an LM step's cost.
+    Returns u, loss, converged, the Fisher information J^T J scattered to (p, p), chi^2 on the training rows
+    and the model's predictions on every row (held-out rows too)."""
+    p = len(problem.space.names)
 
-@functools.partial(jax.jit, static_argnames=("problem",))
-def _all_residuals(problem, base, data_b, u_b, mask_b, fixed_b):
-    """Residuals of every row (the held-out ones too: row_mask = 1 everywhere)."""
-    def one(data, u, mask, fixed):
-        full = data.replace(row_mask=jnp.ones_like(data.row_mask))
-        return _residuals(problem, base, full, u, mask, fixed)
-    return jax.vmap(one)(data_b, u_b, mask_b, fixed_b)
-
-
-@functools.partial(jax.jit, static_argnames=("problem",))
-def _predict(problem, base, data, u_b, mask_b, fixed):
-    """Model predictions (B, R, 3) of the full model for B parameter vectors."""
-    return jax.vmap(lambda u, m: problem.model(_physical(problem, u, m, fixed), data, base))(u_b, mask_b)
+    def one(data, u0, idx, valid, fixed):
+        mask = jnp.zeros(p + 1).at[idx].max(valid)[:p]
+        u0e = jnp.concatenate([u0, jnp.zeros(1)])
+        full = lambda v: u0e.at[idx].set(v)[:p]  # noqa: E731
+        res = lambda v: _residuals(problem, base, data, full(v), mask, fixed).reshape(-1)  # noqa: E731
+        lm = engine.levenberg_marquardt(res, u0e[idx], iters, free_mask=valid)
+        u = full(lm.u)
+        fisher = jnp.zeros((p + 1, p + 1)).at[idx[:, None], idx[None, :]].set(lm.jacobian.T @ lm.jacobian)
+        y = problem.model(_physical(problem, u, mask, fixed), data, base)
+        return u, lm.loss, lm.converged, fisher[:p, :p], jnp.sum(lm.residuals ** 2), y, lm.jacobian
+    return jax.vmap(one)(data_b, u0_b, idx_b, valid_b, fixed_b)
 
 
 CHUNK = 8  # fits per compiled call: every batch is cut into chunks of this size (one compiled shape); small,
 #           because the last chunk is padded with copies and a chunk's LM loop runs until its slowest fit ends
+SLOTS_EXTRA = 8  # free-parameter slots of a fit beyond the base parameters (one compiled shape while the
+#                  active effects, the candidate and any correction terms have at most this many parameters)
 
 
-def _run_chunks(problem, iters, base, items, fixed):
-    """Run LM fits for ``items`` = [(FitData, u0, mask)] in fixed-size chunks (the last one padded)."""
-    us, chis, fishers, dones, res = [], [], [], [], []
+def _slots(problem, masks) -> int:
+    base = sum(1 for o in problem.owner if o == "")
+    need = max(int(np.sum(m > 0)) for m in masks)
+    k = base + SLOTS_EXTRA
+    while k < need:
+        k += 4
+    return k
+
+
+def _run_chunks(problem, iters, base, items, fixed, jacobians=False):
+    """Run LM fits for ``items`` = [(FitData, u0, mask)] in fixed-size chunks (the last one padded). Returns
+    per fit: u, chi^2, Fisher information, converged, standardised residuals and predictions on every row
+    (R, 3); with ``jacobians`` also the residual Jacobians (R*3, K) in slot order (the free parameters in index
+    order)."""
+    p = len(problem.space.names)
+    k = _slots(problem, [it[2] for it in items])
+    us, chis, fishers, dones, res, ys, jacs = [], [], [], [], [], [], []
     for c0 in range(0, len(items), CHUNK):
         chunk = items[c0:c0 + CHUNK]
         n = len(chunk)
         chunk = chunk + [chunk[-1]] * (CHUNK - n)
         data_b = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[it[0] for it in chunk])
         u0_b = jnp.asarray(np.stack([it[1] for it in chunk]))
-        mask_b = jnp.asarray(np.stack([it[2] for it in chunk]))
+        idx = np.full((CHUNK, k), p, dtype=np.int32)
+        valid = np.zeros((CHUNK, k))
+        for i, it in enumerate(chunk):
+            free = np.flatnonzero(np.asarray(it[2]) > 0)
+            idx[i, :len(free)], valid[i, :len(free)] = free, 1.0
         fixed_b = jnp.asarray(np.tile(fixed, (CHUNK, 1)))
-        u, f, done, fisher, chi2 = _lm_batch(problem, jnp.asarray(iters), base, data_b, u0_b, mask_b, fixed_b)
-        r_all = _all_residuals(problem, base, data_b, u, mask_b, fixed_b)
+        u, f, done, fisher, chi2, y, jac = _lm_batch(problem, jnp.asarray(iters), base, data_b, u0_b, jnp.asarray(idx),
+                                                jnp.asarray(valid), fixed_b)
+        meas, scale, m = (np.asarray(x) for x in (data_b.meas, data_b.scale, data_b.mask))
+        r_all = (np.asarray(y) - meas) / scale[:, None, :] * m
         us.append(np.asarray(u)[:n])
         chis.append(np.asarray(chi2)[:n])
         fishers.append(np.asarray(fisher)[:n])
         dones.append(np.asarray(done)[:n])
-        res.append(np.asarray(r_all)[:n])
-    return (np.concatenate(us), np.concatenate(chis), np.concatenate(fishers), np.concatenate(dones),
-            np.concatenate(res))
+        res.append(r_all[:n])
+        ys.append(np.asarray(y)[:n])
+        if jacobians:
+            jacs.append(np.asarray(jac)[:n])
+    out = (np.concatenate(us), np.concatenate(chis), np.concatenate(fishers), np.concatenate(dones),
+           np.concatenate(res), np.concatenate(ys))
+    return out + (np.concatenate(jacs),) if jacobians else out
 
 
 @dataclasses.dataclass
@@ -168,6 +204,7 @@ class Candidate:
     identifiable: bool
     accepted: bool
     reasons: list
+    stage: str = "registry"  # 'registry' (named effects) or 'proposal' (correction terms)
 
 
 @dataclasses.dataclass
@@ -190,6 +227,9 @@ class DiscoveryResult:
     notes: list
     verdict: str = ""          # never empty: what was named, or what still fails and where (a plain statement)
     worst_groups: list = dataclasses.field(default_factory=list)  # where the final model misses most
+    proposal: dict | None = None   # correction terms proposed where the named effects leave a gap (hypotheses.py)
+    hypotheses: list = dataclasses.field(default_factory=list)  # rival explanations with held-out scores
+    next_measurement: dict | None = None  # where several fit as well: the point that best separates them
     residuals_before: np.ndarray = dataclasses.field(repr=False, default=None)
     residuals_after: np.ndarray = dataclasses.field(repr=False, default=None)
     soil_before: Soil = dataclasses.field(repr=False, default=None)
@@ -311,6 +351,14 @@ class _Run:
     numerics: dict | None = None
     candidates: list = dataclasses.field(default_factory=list)
     done: bool = False
+    rounds: dict = dataclasses.field(default_factory=dict)        # stage -> rounds run
+    round_evals: dict = dataclasses.field(default_factory=dict)   # (stage, round) -> {name: (Candidate, eval)}
+    accepted_rounds: list = dataclasses.field(default_factory=list)  # (stage, round, name)
+    named: dict | None = None           # the evaluation of the model of named effects
+    named_active: list | None = None
+    proposal: dict | None = None        # the unnamed hypothesis (correction terms), if one was found
+    hypotheses: list = dataclasses.field(default_factory=list)   # rival explanations and their scores
+    next_measurement: dict | None = None
 
 
 def discover(ds: WheelDataset, soil_init: Soil, base_effects=(), settings: DiscoverySettings = DiscoverySettings(),
@@ -330,7 +378,8 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
     problem = make_problem(settings.base_free)
     names = problem.space.names
     p = len(names)
-    effect_defaults = {prm.name: prm.default for e in effects_lib.registry().values() for prm in e.params}
+    effect_defaults = {prm.name: prm.default for e in effects_lib.all_effects().values() for prm in e.params}
+    soil_init = terms_lib.with_term_params(soil_init)
     base_effects = tuple(effects_lib.check_names(base_effects, "--base-effects"))
     fixed = np.zeros(p)  # effects that are off sit at 0 (exactly the base model)
 
@@ -391,7 +440,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             fm = fold_masks(r)
             spans.append((len(items), len(fm)))
             items += [(r.data.replace(row_mask=jnp.asarray(f)), u0m, m) for f in fm]
-        u, chi2, fisher, done, r_all = _run_chunks(problem, iters or settings.lm_iters, soil_init, items, fixed)
+        u, chi2, fisher, done, r_all, y_all = _run_chunks(problem, iters or settings.lm_iters, soil_init, items, fixed)
         out = []
         for (r, act, _), (i0, k) in zip(jobs, spans):
             n = len(r.ds)
@@ -414,62 +463,86 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                         "converged": bool(done[i0]), "cv_per_level": per_level, "cv": float(np.mean(per_level)),
                         "cv_rms_by_quantity": {q: float(np.sqrt(np.mean(v))) if v else float("nan")
                                                for q, v in zip(QUANTITIES, by_q)},
-                        "residuals": r_all[i0][:n]})
+                        "residuals": r_all[i0][:n], "y": y_all[i0][:n]})
         return out
 
     for r, ev in zip(runs, evaluate([(r, r.active, u) for r, u in zip(runs, start_u)], iters=settings.polish_iters)):
         r.current = r.before = ev
-    iteration = 0
     n_obs = {id(r): float(np.sum(np.asarray(r.data.mask) * np.asarray(r.data.row_mask)[:, None])) for r in runs}
-    while any(not r.done for r in runs):
-        iteration += 1
-        jobs, owners = [], []
-        for r in runs:
-            if r.done:
-                continue
-            remaining = [e for e in effects_lib.effect_names() if e not in r.active]
-            if not remaining:
-                r.done = True
-                continue
-            for e in remaining:
-                jobs.append((r, r.active + [e], r.current["u"]))
-                owners.append((r, e))
-        if not jobs:
-            break
-        log(f"iteration {iteration}: {len(jobs)} candidate models x folds in one batch")
-        evals = evaluate(jobs)
-        best: dict = {}
-        for (r, e), ev in zip(owners, evals):
-            cand = _judge(iteration, e, ev, r.current, problem, n_obs[id(r)], settings)
-            r.candidates.append(cand)
-            if cand.accepted and (id(r) not in best or cand.cv_gain > best[id(r)][0].cv_gain):
-                best[id(r)] = (cand, ev)
-        polish = []
-        for r in runs:
-            if r.done:
-                continue
-            if id(r) in best:
-                cand, ev = best[id(r)]
-                r.active = r.active + [cand.name]
-                r.current = ev
-                polish.append(r)
-                log(f"accepted {cand.name}: held-out gain {cand.cv_gain:.1%}, p = {cand.p_value:.2g}")
-            else:
-                r.done = True
-        if polish:  # converge the new current models further before they serve as the next baseline
-            for r, ev in zip(polish, evaluate([(r, r.active, r.current["u"]) for r in polish],
-                                              iters=settings.polish_iters)):
-                if ev["chi2"] <= r.current["chi2"]:
+    registry_pool = [e for e in effects_lib.effect_names() if e not in settings.exclude_effects]
+
+    def stepwise(active_runs, pool, stage, rounds):
+        """Forward selection: each round refits every remaining member of ``pool`` added to each run's current
+        model (all runs, candidates and folds in one batch) and accepts the best that passes the tests."""
+        for r in active_runs:
+            r.done = False
+        for _ in range(rounds):
+            jobs, owners = [], []
+            for r in active_runs:
+                remaining = [e for e in pool if e not in r.active] if not r.done else []
+                if not remaining:
+                    r.done = True
+                    continue
+                r.rounds[stage] = r.rounds.get(stage, 0) + 1
+                for e in remaining:
+                    jobs.append((r, r.active + [e], r.current["u"]))
+                    owners.append((r, e))
+            if not jobs:
+                break
+            log(f"{stage}: {len(jobs)} candidate models x folds in one batch")
+            evals = evaluate(jobs)
+            best: dict = {}
+            for (r, e), ev in zip(owners, evals):
+                k = r.rounds[stage]
+                cand = _judge(k, e, ev, r.current, problem, n_obs[id(r)], settings)
+                cand.stage = stage
+                r.candidates.append(cand)
+                r.round_evals.setdefault((stage, k), {})[e] = (cand, ev)
+                if cand.accepted and (id(r) not in best or cand.cv_gain > best[id(r)][0].cv_gain):
+                    best[id(r)] = (cand, ev)
+            polish = []
+            for r in active_runs:
+                if r.done:
+                    continue
+                if id(r) in best:
+                    cand, ev = best[id(r)]
+                    r.active = r.active + [cand.name]
+                    r.accepted_rounds.append((stage, cand.iteration, cand.name))
                     r.current = ev
-        if progress is not None:
-            progress(iteration, len(effects_lib.effect_names()))
+                    polish.append(r)
+                    log(f"accepted {cand.name}: held-out gain {cand.cv_gain:.1%}, p = {cand.p_value:.2g}")
+                else:
+                    r.done = True
+            if polish:  # converge the new current models further before they serve as the next baseline
+                for r, ev in zip(polish, evaluate([(r, r.active, r.current["u"]) for r in polish],
+                                                  iters=settings.polish_iters)):
+                    if ev["chi2"] <= r.current["chi2"]:
+                        r.current = ev
+            if progress is not None and stage == "registry":
+                progress(max(r.rounds.get(stage, 0) for r in active_runs), len(pool))
+
+    # d./e. the registry's named effects, one at a time
+    stepwise(runs, registry_pool, "registry", len(registry_pool))
+    for r in runs:
+        r.named = dict(r.current)
+        r.named_active = list(r.active)
+    # f. proposals: where the named effects leave a gap, a sparse combination of correction terms
+    if settings.proposals:
+        need = [r for r in runs if math.sqrt(r.current["cv"]) > settings.propose_above]
+        if need:
+            stepwise(need, list(terms_lib.term_names()), "proposal", settings.max_terms)
+        for r in need:
+            r.proposal = hyp.proposal_summary(r, problem, settings)
+            r.active, r.current = list(r.named_active), r.named  # the named model stays the result
+    # g. rival hypotheses that fit the held-out data as well, and the measurement that separates them
+    if settings.hypotheses:
+        hyp.rivals(runs, evaluate, problem, soil_init, fixed, settings, log, _run_chunks)
     wall = time.time() - t0
     return [_result(r, problem, soil_init, fixed, settings, wall) for r in runs]
 
 
 def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: DiscoverySettings, wall) -> DiscoveryResult:
     names = problem.space.names
-    n = len(r.ds)
 
     def phys_of(ev):
         return _physical(problem, jnp.asarray(ev["u"]), jnp.asarray(ev["mask"]), jnp.asarray(fixed))
@@ -478,17 +551,18 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
         ph = phys_of(ev)
         return {k: float(ph[k]) for i, k in enumerate(names) if ev["mask"][i] > 0}
 
-    data_full = r.data.replace(row_mask=jnp.ones_like(r.data.row_mask))
-    y_b, y_a = np.asarray(_predict(problem, soil_init, data_full, jnp.asarray(np.stack([r.before["u"], r.current["u"]])),
-                                   jnp.asarray(np.stack([r.before["mask"], r.current["mask"]])),
-                                   jnp.asarray(fixed)))[:, :n]
+    y_b, y_a = r.before["y"], r.current["y"]
     r_b = _standardised(r.ds, r.data, r.before["residuals"])
     r_a = _standardised(r.ds, r.data, r.current["residuals"])
     selected = [e for e in r.active if e not in r.base_effects]
     gap_after = float(math.sqrt(r.current["cv"]))
     worst = worst_groups(r.ds, r_a)
+    public = lambda d: {k: v for k, v in d.items() if not k.startswith("_")}  # noqa: E731
+    proposal = public(r.proposal) if r.proposal else None
+    hyps = [public(h) for h in r.hypotheses]
     return DiscoveryResult(
-        verdict=verdict(selected, gap_after, worst, r.candidates), worst_groups=worst,
+        verdict=verdict(selected, gap_after, worst, r.candidates, proposal, hyps, r.next_measurement),
+        worst_groups=worst, proposal=proposal, hypotheses=hyps, next_measurement=r.next_measurement,
         selected_effects=selected, gap_before=float(math.sqrt(r.before["cv"])), gap_after=gap_after,
         gap_metric=(f"RMS standardised residual ((model - data) / noise scale) on held-out {settings.cv_by} "
                     f"groups, pooled over drawbar pull, torque and sinkage; {len(r.folds)} folds; 1.0 = noise level"),
@@ -498,10 +572,11 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
         diagnostics_after=diagnostics(r.ds, r.levels, r_a, int(r.current["mask"].sum()), y_a),
         params_before=params_of(r.before), params_after=params_of(r.current), folds=len(r.folds),
         cv_by=settings.cv_by, wall_time_s=wall, notes=r.notes, residuals_before=r_b, residuals_after=r_a,
-        soil_before=soil_init.set(**phys_of(r.before)), soil_after=soil_init.set(**phys_of(r.current)))
+        soil_before=terms_lib.without_term_params(soil_init.set(**phys_of(r.before))),
+        soil_after=terms_lib.without_term_params(soil_init.set(**phys_of(r.current))))
 
 
-GAP_SAY = 2.0  # a held-out gap above this many noise units is never left without a statement
+GAP_SAY = hyp.GAP_SAY  # a held-out gap above this many noise units is never left without a statement
 
 
 def worst_groups(ds: WheelDataset, r: np.ndarray, top: int = 5) -> list:
@@ -529,22 +604,42 @@ def worst_groups(ds: WheelDataset, r: np.ndarray, top: int = 5) -> list:
     return out[:top]
 
 
-def verdict(selected: list, gap_after: float, worst: list, candidates: list) -> str:
-    """One plain statement of the outcome; above GAP_SAY noise units it says what fails and where."""
+def verdict(selected: list, gap_after: float, worst: list, candidates: list, proposal: dict | None = None,
+            hypotheses: list | None = None, next_measurement: dict | None = None) -> str:
+    """One plain statement of the outcome; above GAP_SAY noise units it says what fails and where, and it
+    names a proposal, rival hypotheses that fit as well and the measurement that would separate them."""
     named = f"named {', '.join(selected)}" if selected else "named nothing"
     if gap_after <= GAP_SAY:
-        return (f"{named}; the held-out gap is {gap_after:.2f} noise units (<= {GAP_SAY:g}: the model follows the "
-                "data to within the measured noise)" if selected else
-                f"{named}: the base model follows the data (held-out gap {gap_after:.2f} noise units <= {GAP_SAY:g})")
-    where = "; ".join(f"{g['quantity']} of wheel {g['wheel']} at {g['load_N']:g} N, slip {g['slip']:g} "
-                      f"(RMS {g['rms']:.2g} noise units, model {'above' if g['mean'] > 0 else 'below'} the data)"
-                      for g in worst[:3])
-    last = [c for c in candidates if c.iteration == max((c.iteration for c in candidates), default=0)]
-    best = max((c for c in last if np.isfinite(c.cv_gain)), key=lambda c: c.cv_gain, default=None)
-    why = (f"; the best remaining candidate, {best.name} (held-out gain {best.cv_gain:.1%}), was refused: "
-           f"{'; '.join(best.reasons) or 'no reason recorded'}") if best is not None and not best.accepted else ""
-    return (f"{named}, but a held-out gap of {gap_after:.2f} noise units remains (> {GAP_SAY:g}): no registry candidate "
-            f"closes it{why}. Largest misfits: {where}")
+        out = (f"{named}; the held-out gap is {gap_after:.2f} noise units (<= {GAP_SAY:g}: the model follows the "
+               "data to within the measured noise)" if selected else
+               f"{named}: the base model follows the data (held-out gap {gap_after:.2f} noise units <= {GAP_SAY:g})")
+    else:
+        where = "; ".join(f"{g['quantity']} of wheel {g['wheel']} at {g['load_N']:g} N, slip {g['slip']:g} "
+                          f"(RMS {g['rms']:.2g} noise units, model {'above' if g['mean'] > 0 else 'below'} the data)"
+                          for g in worst[:3])
+        reg = [c for c in candidates if getattr(c, "stage", "registry") == "registry"]
+        last = [c for c in reg if c.iteration == max((c.iteration for c in reg), default=0)]
+        best = max((c for c in last if np.isfinite(c.cv_gain)), key=lambda c: c.cv_gain, default=None)
+        why = (f"; the best remaining candidate, {best.name} (held-out gain {best.cv_gain:.1%}), was refused: "
+               f"{'; '.join(best.reasons) or 'no reason recorded'}") if best is not None and not best.accepted else ""
+        out = (f"{named}, but a held-out gap of {gap_after:.2f} noise units remains (> {GAP_SAY:g}): no registry "
+               f"candidate closes it{why}. Largest misfits: {where}")
+    if proposal and proposal.get("proposed"):
+        like = proposal["resembles"][0] if proposal.get("resembles") else None
+        out += (f". Proposed (unnamed hypothesis): {proposal['formula']}; held-out gap {proposal['gap_before']:.2f} -> "
+                f"{proposal['gap_after']:.2f} noise units"
+                + (f"; most like {like['effect']} (residual-signature correlation {like['correlation']:+.2f})"
+                   if like else ""))
+    amb = [h for h in (hypotheses or []) if h.get("fits_as_well")]
+    if len(amb) >= 2:
+        out += (". These fit the held-out data equally well: " + "; ".join(
+            f"{' + '.join(h['effects']) or 'base model'} (gap {h['gap']:.2f})" for h in amb))
+        sug = (next_measurement or {}).get("suggested")
+        if sug:
+            out += (f". Next measurement to separate them: wheel {sug['wheel']} at {sug['load_N']:g} N, slip "
+                    f"{sug['slip']:g} ({next_measurement['trials']} trials; predicted disagreement "
+                    f"{sug['min_disagreement']:.1f} noise units)")
+    return out
 
 
 def _judge(iteration, name, ev, current, problem: _Problem, n_obs, s: DiscoverySettings) -> Candidate:

@@ -119,3 +119,9 @@ def with_term_params(soil):
     ``soil.set(t_...=a)`` works; the soil files never hold them."""
     zero = {p.name: jnp.zeros_like(jnp.asarray(soil.n)) for t in TERMS for p in t.params}
     return dataclasses.replace(soil, effect_params={**zero, **soil.effect_params})
+
+
+def without_term_params(soil):
+    """``soil`` without the terms' coefficients (a soil file never holds them)."""
+    return dataclasses.replace(soil, effect_params={k: v for k, v in soil.effect_params.items() if k not in
+                                                    {p.name for t in TERMS for p in t.params}})

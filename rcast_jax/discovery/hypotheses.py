@@ -1,0 +1,237 @@
+"""Beyond one named answer: proposals of correction terms, rival hypotheses, the next measurement.
+
+* **Proposal** (an unnamed hypothesis): where the named effects leave a held-out gap, the workflow adds
+  correction terms (:mod:`rcast_jax.terramechanics.terms`) by the same forward selection and acceptance tests
+  as the named effects (held-out gain, BIC, plausibility, identifiability), fitted jointly with the soil. It is
+  reported with its formula, held-out gain and the named effect it most resembles: the correlation of their
+  residual signatures, i.e. of the changes each makes to the standardised residuals of the named model on the
+  measured points (both fitted to the same data).
+* **Rivals**: the named model, the same model with one selected effect swapped for a candidate that scored
+  as well in its round, pairs of the best single candidates of the first round, and the proposal are refitted
+  and scored on the same held-out folds. Every hypothesis that is not significantly worse than the best one
+  (one-sided paired t test over the held-out levels, p >= ``p_value``) and leaves a held-out gap of at most
+  ``GAP_SAY`` noise units fits the data as well: all of them are reported.
+* **Next measurement**: for two or more such hypotheses, every point of a stated feasible set (the data's
+  wheels x loads x slips) is predicted by each fitted hypothesis with its parameter uncertainty (delta method:
+  var y = J Cov J^T, Cov the Laplace covariance of the fit); the predicted disagreement of hypotheses a and b
+  at a point is max over quantities of |y_a - y_b| / sqrt(sigma^2 / T + var_a + var_b), sigma the noise of one
+  trial and T the planned repeats. The suggested measurement is the point whose smallest disagreement over
+  all pairs is largest.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+
+import jax.numpy as jnp
+import numpy as np
+
+from rcast_jax.discovery import stats
+from rcast_jax.terramechanics import terms as terms_lib
+
+GAP_SAY = 2.0  # noise units: a held-out gap above this is a misfit (workflow.GAP_SAY is this value)
+
+
+def _corr(a: np.ndarray, b: np.ndarray) -> float:
+    a, b = a - a.mean(), b - b.mean()
+    den = float(np.linalg.norm(a) * np.linalg.norm(b))
+    return float(a @ b / den) if den > 1e-12 else float("nan")
+
+
+def resemblance(r, ev) -> list:
+    """Named effects ranked by the |correlation| of their residual signature with ``ev``'s, both relative to
+    the named model, over the measured points; from the last round of named candidates (each fitted as the
+    named model plus that effect)."""
+    n = len(r.ds)
+    meas = np.asarray(r.data.mask)[:n].astype(bool)
+    ref = r.named["residuals"]
+    sig = (ev["residuals"] - ref)[meas]
+    rounds = [k for (st, k) in r.round_evals if st == "registry"]
+    if not rounds:
+        return []
+    last = r.round_evals[("registry", max(rounds))]
+    out = []
+    for name, (_cand, ev_e) in last.items():
+        c = _corr(sig, (ev_e["residuals"] - ref)[meas])
+        if np.isfinite(c):
+            out.append({"effect": name, "correlation": c})
+    out.sort(key=lambda d: -abs(d["correlation"]))
+    return out
+
+
+def proposal_summary(r, problem, settings) -> dict:
+    """The accepted correction terms of the proposal stage as one hypothesis (or what was tried)."""
+    accepted = [(k, name) for st, k, name in r.accepted_rounds if st == "proposal"]
+    tried = [c for c in r.candidates if c.stage == "proposal"]
+    if not accepted:
+        best = max((c for c in tried if np.isfinite(c.cv_gain)), key=lambda c: c.cv_gain, default=None)
+        return {"proposed": False, "terms_tried": len({c.name for c in tried}),
+                "best_refused": None if best is None else {"terms": [best.name], "cv_gain": best.cv_gain,
+                                                           "reasons": best.reasons}}
+    lib = terms_lib.terms()
+    cands = {(c.iteration, c.name): c for c in tried}
+    parts, params, intervals = [], {}, {}
+    for k, name in accepted:
+        c = cands[(k, name)]
+        (pn, v), = c.params.items()
+        lo, hi = c.intervals[pn]
+        params[pn], intervals[pn] = v, [lo, hi]
+        parts.append(f"{lib[name].equation} with a = {v:.3g} (95 % [{lo:.3g}, {hi:.3g}])")
+    ev = r.current
+    gap_b, gap_a = math.sqrt(r.named["cv"]), math.sqrt(ev["cv"])
+    return {"proposed": True, "terms": [n for _, n in accepted], "formula": "; ".join(parts),
+            "summaries": [lib[n].summary for _, n in accepted], "params": params, "intervals": intervals,
+            "gap_before": gap_b, "gap_after": gap_a, "cv_gain": 1.0 - ev["cv"] / r.named["cv"],
+            "gap_by_quantity": ev["cv_rms_by_quantity"], "resembles": resemblance(r, ev), "_eval": ev}
+
+
+def _key(active, base):
+    return tuple(sorted(set(active) - set(base)))
+
+
+def rivals(runs, evaluate, problem, soil_init, fixed, settings, log, run_chunks):
+    """Score the rival hypotheses of every run (one batch) and, where several fit as well, the next
+    measurement. Sets ``r.hypotheses`` and ``r.next_measurement``."""
+    jobs, owners = [], []
+    for r in runs:
+        base = r.base_effects
+        named = list(r.named_active)
+        prop = r.proposal if r.proposal and r.proposal.get("proposed") else None
+        if named == list(base) and prop is None:
+            continue  # nothing was named or proposed: the base model is the only hypothesis
+        have = {_key(named, base): ("named effects", r.named)}
+        if prop is not None:
+            have[_key(named + prop["terms"], base)] = ("proposal", prop["_eval"])
+        want = []
+        for st, k, e in r.accepted_rounds:
+            if st != "registry":
+                continue
+            rnd = r.round_evals[(st, k)]
+            ev_e = rnd[e][1]
+            for c, (cand, ev_c) in rnd.items():
+                if c == e or not np.isfinite(cand.cv_score):
+                    continue
+                _, p_worse = stats.paired_one_sided(ev_c["cv_per_level"] - ev_e["cv_per_level"])
+                if p_worse >= settings.p_value:
+                    want.append([x for x in named if x != e] + [c])
+        first = r.round_evals.get(("registry", 1), {})
+        top = sorted((c for c, (cand, _) in first.items() if np.isfinite(cand.cv_score)),
+                     key=lambda c: first[c][0].cv_score)[: settings.pair_top]
+        want += [list(base) + list(pair) for pair in itertools.combinations(top, 2)]
+        queued = set(have)
+        for act in want:
+            key = _key(act, base)
+            if key not in queued:
+                queued.add(key)
+                jobs.append((r, list(base) + list(key), r.named["u"]))
+                owners.append((r, key))
+        r.hypotheses = [{"effects": list(k), "kind": kind, "_eval": ev} for k, (kind, ev) in have.items()]
+    if jobs:
+        log(f"rival hypotheses: {len(jobs)} models x folds in one batch")
+        for (r, key), ev in zip(owners, evaluate(jobs, iters=settings.polish_iters)):
+            kind = "pair" if len(key) == 2 and not any(k.startswith("t_") for k in key) else "alternative"
+            r.hypotheses.append({"effects": list(key), "kind": kind, "_eval": ev})
+    for r in runs:
+        if not r.hypotheses:
+            continue
+        best = min(r.hypotheses, key=lambda h: h["_eval"]["cv"])
+        for h in r.hypotheses:
+            ev = h["_eval"]
+            gap = math.sqrt(ev["cv"])
+            if h is best:
+                p = 1.0
+            else:
+                _, p = stats.paired_one_sided(ev["cv_per_level"] - best["_eval"]["cv_per_level"])
+            h.update(gap=gap, p_worse_than_best=float(p), best=h is best,
+                     fits_as_well=bool(np.isfinite(gap) and gap <= GAP_SAY and (h is best or p >= settings.p_value)),
+                     parameters=int(ev["mask"].sum()))
+        r.hypotheses.sort(key=lambda h: h["_eval"]["cv"])
+        amb = [h for h in r.hypotheses if h["fits_as_well"]]
+        if len(amb) >= 2:
+            r.next_measurement = next_measurement(r, amb, problem, soil_init, fixed, settings, run_chunks)
+
+
+def feasible_set(r, settings):
+    """(wheel rows, loads, slips) of the next measurement: the data's wheels; loads ``settings.next_loads`` or the
+    data's load-group means plus half the smallest and 1.5 x the largest; slips ``settings.next_slips`` or
+    -0.6 ... 0.9 in steps of 0.1."""
+    n = len(r.ds)
+    geo = np.stack([np.asarray(x)[:n] for x in (r.data.radius, r.data.width, r.data.grouser_count,
+                                                 r.data.grouser_height)], axis=1)
+    _, first = np.unique(geo, axis=0, return_index=True)
+    if settings.next_loads is not None:
+        loads = np.asarray(settings.next_loads, dtype=float)
+    else:
+        g = np.asarray(r.levels.load)
+        loads = np.unique(np.round(np.concatenate([g, [0.5 * g.min(), 1.5 * g.max()]]), 1))
+    slips = (np.asarray(settings.next_slips, dtype=float) if settings.next_slips is not None
+             else np.round(np.arange(-0.6, 0.9001, 0.1), 2))
+    return np.sort(first), loads, slips
+
+
+def next_measurement(r, hyps, problem, soil_init, fixed, settings, run_chunks) -> dict:
+    rows, loads, slips = feasible_set(r, settings)
+    n = len(r.ds)
+    grid = [(w, ld, sl) for w in rows for ld in loads for sl in slips]
+    R = int(r.data.radius.shape[0])
+    scale = np.asarray(r.data.scale)
+    T = max(int(settings.next_trials), 1)
+    blocks = [grid[i:i + R] for i in range(0, len(grid), R)]
+    items = []
+    for h in hyps:
+        for blk in blocks:
+            idx = np.array([w for w, _, _ in blk] + [blk[-1][0]] * (R - len(blk)))
+            take = lambda x: jnp.asarray(np.asarray(x)[idx])  # noqa: E731
+            m = len(blk)
+            load = np.array([ld for _, ld, _ in blk] + [blk[-1][1]] * (R - m))
+            slip = np.array([sl for _, _, sl in blk] + [blk[-1][2]] * (R - m))
+            fd = r.data.replace(radius=take(r.data.radius), width=take(r.data.width),
+                                grouser_count=take(r.data.grouser_count), grouser_height=take(r.data.grouser_height),
+                                load=jnp.asarray(load), slip=jnp.asarray(slip), meas=jnp.zeros((R, 3)),
+                                mask=jnp.ones((R, 3)), row_mask=jnp.ones(R))
+            items.append((fd, h["_eval"]["u"], h["_eval"]["mask"]))
+    out = run_chunks(problem, 0, soil_init, items, fixed, jacobians=True)
+    y_all, jac_all = out[5], out[6]
+    preds, sds = [], []
+    for hi, h in enumerate(hyps):
+        ev = h["_eval"]
+        free = np.flatnonzero(ev["mask"] > 0)
+        n_obs = float(np.sum(np.asarray(r.data.mask)[:n]))
+        s2 = ev["chi2"] / max(n_obs - len(free), 1.0)
+        cov = s2 * np.linalg.pinv(ev["fisher"][np.ix_(free, free)], rcond=1e-12)
+        ys, vs = [], []
+        for bi, blk in enumerate(blocks):
+            j = hi * len(blocks) + bi
+            y = y_all[j][: len(blk)]
+            J = jac_all[j].reshape(R, 3, -1)[: len(blk), :, : len(free)] * scale[None, :, None]
+            ys.append(y)
+            vs.append(np.einsum("mqk,kl,mql->mq", J, cov, J))
+        preds.append(np.concatenate(ys))
+        sds.append(np.sqrt(np.maximum(np.concatenate(vs), 0.0)))
+    preds, sds = np.stack(preds), np.stack(sds)  # (H, M, 3)
+    ok = np.all(np.isfinite(preds), axis=(0, 2)) & np.all(np.isfinite(sds), axis=(0, 2))
+    pairs = list(itertools.combinations(range(len(hyps)), 2))
+    d = np.stack([np.max(np.abs(preds[a] - preds[b]) / np.sqrt(scale ** 2 / T + sds[a] ** 2 + sds[b] ** 2), axis=1)
+                  for a, b in pairs])  # (pairs, M)
+    score = np.where(ok, d.min(axis=0), -np.inf)
+    order = np.argsort(-score)
+    wheel_ids = np.asarray(r.ds.wheel_id).astype(str)
+    names = [" + ".join(h["effects"]) or "base model" for h in hyps]
+
+    def point(m):
+        w, ld, sl = grid[m]
+        return {"wheel": wheel_ids[w], "load_N": float(ld), "slip": float(sl),
+                "min_disagreement": float(score[m]),
+                "predictions": {names[hi]: {"drawbar_pull_N": float(preds[hi, m, 0]), "torque_Nm": float(preds[hi, m, 1]),
+                                            "sinkage_m": float(preds[hi, m, 2])} for hi in range(len(hyps))}}
+
+    best_pairs = [{"a": names[a], "b": names[b], "max_disagreement": float(np.max(np.where(ok, d[pi], -np.inf))),
+                   "at": point(int(np.argmax(np.where(ok, d[pi], -np.inf))))["slip"]} for pi, (a, b) in enumerate(pairs)]
+    top = [point(int(m)) for m in order[:5] if np.isfinite(score[m])]
+    # the data's own points for comparison: how well do the measured conditions separate the hypotheses?
+    return {"hypotheses": names, "feasible_set": {"wheels": [wheel_ids[w] for w in rows], "loads_N": loads.tolist(),
+                                                  "slips": slips.tolist()},
+            "trials": T, "suggested": top[0] if top else None, "top": top, "pairs": best_pairs,
+            "metric": ("max over drawbar pull, torque and sinkage of |y_a - y_b| / sqrt(sigma^2/T + var_a + var_b), "
+                       "the smallest over all pairs of hypotheses; sigma the noise of one trial, var the parameter "
+                       "uncertainty of each fitted hypothesis (delta method)")}
