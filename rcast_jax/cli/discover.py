@@ -15,6 +15,14 @@ def register(sub) -> None:
     p.add_argument("--base-effects", default="", help="effects already in the base model")
     p.add_argument("--cv-by", choices=("slip", "load", "wheel"), default="slip")
     p.add_argument("--grouser-count", type=float, default=None)
+    p.add_argument("--exclude-effects", default="", help="named effects left out of the candidate set")
+    p.add_argument("--no-proposals", action="store_true", help="do not propose correction terms")
+    p.add_argument("--next-loads", default=None, help="feasible loads [N] of the next measurement, comma-separated "
+                   "(default: the data's loads, half the smallest and 1.5 x the largest)")
+    p.add_argument("--next-slips", default=None, help="feasible slips of the next measurement, comma-separated "
+                   "(default: -0.6 to 0.9 in steps of 0.1)")
+    p.add_argument("--next-trials", type=int, default=3, help="repeats planned at each level of the next measurement")
+    p.add_argument("--next-levels", type=int, default=3, help="slip levels of the next measurement")
     p.add_argument("--out", required=True)
     p.set_defaults(func=run)
 
@@ -31,7 +39,11 @@ def run(args: argparse.Namespace) -> int:
     ds = read_csv(args.data)
     soil = load_soil(args.soil_init)
     base = check_names([e for e in args.base_effects.split(",") if e], "--base-effects")
-    settings = DiscoverySettings(cv_by=args.cv_by)
+    excl = check_names([e for e in args.exclude_effects.split(",") if e], "--exclude-effects")
+    settings = DiscoverySettings(cv_by=args.cv_by, exclude_effects=excl, proposals=not args.no_proposals,
+                                 next_loads=_numbers(args.next_loads, "--next-loads", 0.0, None),
+                                 next_slips=_numbers(args.next_slips, "--next-slips", -1.0, 1.0),
+                                 next_trials=args.next_trials, next_levels=args.next_levels)
     out = out_dir(args.out)
     t0 = time.time()
     with Progress(len(effect_names()), "discover", enabled=progress_enabled()) as bar:
@@ -45,3 +57,18 @@ def run(args: argparse.Namespace) -> int:
     print(f"discover: {res.verdict}")
     print(f"wrote {out / 'discovery.json'}, {out / 'report.html'}, {out / 'report.md'}")
     return 0
+
+
+def _numbers(text, option, lo, hi):
+    """A comma-separated list of numbers in (lo, hi] / [lo, hi] for an option, or None when not given."""
+    from rcast_jax.core.errors import ConfigError
+    if text is None:
+        return None
+    try:
+        vals = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ConfigError("<command line>", option, f"= {text!r} is not a comma-separated list of numbers") from None
+    rng = f"> {lo:g}" if hi is None else f"in [{lo:g}, {hi:g}]"
+    if not vals or any(v <= lo if hi is None else not lo <= v <= hi for v in vals):
+        raise ConfigError("<command line>", option, f"= {text!r} is out of range", rng)
+    return vals

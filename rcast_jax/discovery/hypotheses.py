@@ -10,13 +10,16 @@
   as well in its round, pairs of the best single candidates of the first round, and the proposal are refitted
   and scored on the same held-out folds. Every hypothesis that is not significantly worse than the best one
   (one-sided paired t test over the held-out levels, p >= ``p_value``) and leaves a held-out gap of at most
-  ``GAP_SAY`` noise units fits the data as well: all of them are reported.
+  ``FITS_GAP`` noise units fits the data as well: all of them are reported.
 * **Next measurement**: for two or more such hypotheses, every point of a stated feasible set (the data's
   wheels x loads x slips) is predicted by each fitted hypothesis with its parameter uncertainty (delta method:
   var y = J Cov J^T, Cov the Laplace covariance of the fit); the predicted disagreement of hypotheses a and b
   at a point is max over quantities of |y_a - y_b| / sqrt(sigma^2 / T + var_a + var_b), sigma the noise of one
-  trial and T the planned repeats. The suggested measurement is the point whose smallest disagreement over
-  all pairs is largest.
+  trial and T the planned repeats. A measurement is one wheel and load with the ``next_levels`` slip levels
+  that separate best (scored by the mean over them: several levels, so that cross-validation holding out one
+  still sees the new condition); the suggested one has the highest score (Cov with a weak prior, sd ``PRIOR_U`` in u, so that a parameter the data
+  do not inform carries a wide spread, not none). The suggested measurement is the point whose smallest disagreement over
+  all pairs is largest on average.
 """
 from __future__ import annotations
 
@@ -29,7 +32,9 @@ import numpy as np
 from rcast_jax.discovery import stats
 from rcast_jax.terramechanics import terms as terms_lib
 
+PRIOR_U = 2.0  # sd of the weak prior on each free parameter in u (the logit maps span about +-4 over their range)
 GAP_SAY = 2.0  # noise units: a held-out gap above this is a misfit (workflow.GAP_SAY is this value)
+FITS_GAP = 1.5  # noise units: a hypothesis with a held-out gap at most this "fits the data within noise"
 
 
 def _corr(a: np.ndarray, b: np.ndarray) -> float:
@@ -143,7 +148,7 @@ def rivals(runs, evaluate, problem, soil_init, fixed, settings, log, run_chunks)
             else:
                 _, p = stats.paired_one_sided(ev["cv_per_level"] - best["_eval"]["cv_per_level"])
             h.update(gap=gap, p_worse_than_best=float(p), best=h is best,
-                     fits_as_well=bool(np.isfinite(gap) and gap <= GAP_SAY and (h is best or p >= settings.p_value)),
+                     fits_as_well=bool(np.isfinite(gap) and gap <= FITS_GAP and (h is best or p >= settings.p_value)),
                      parameters=int(ev["mask"].sum()))
         r.hypotheses.sort(key=lambda h: h["_eval"]["cv"])
         amb = [h for h in r.hypotheses if h["fits_as_well"]]
@@ -198,7 +203,10 @@ def next_measurement(r, hyps, problem, soil_init, fixed, settings, run_chunks) -
         free = np.flatnonzero(ev["mask"] > 0)
         n_obs = float(np.sum(np.asarray(r.data.mask)[:n]))
         s2 = ev["chi2"] / max(n_obs - len(free), 1.0)
-        cov = s2 * np.linalg.pinv(ev["fisher"][np.ix_(free, free)], rcond=1e-12)
+        # Laplace covariance with a weak prior in u (sd PRIOR_U): a direction the data do not inform (e.g. the
+        # skid branch of an effect fitted to driving data only) keeps a wide spread instead of pinv's zero
+        info = ev["fisher"][np.ix_(free, free)] / s2 + np.eye(len(free)) / PRIOR_U ** 2
+        cov = np.linalg.inv(info)
         ys, vs = [], []
         for bi, blk in enumerate(blocks):
             j = hi * len(blocks) + bi
@@ -213,25 +221,41 @@ def next_measurement(r, hyps, problem, soil_init, fixed, settings, run_chunks) -
     pairs = list(itertools.combinations(range(len(hyps)), 2))
     d = np.stack([np.max(np.abs(preds[a] - preds[b]) / np.sqrt(scale ** 2 / T + sds[a] ** 2 + sds[b] ** 2), axis=1)
                   for a, b in pairs])  # (pairs, M)
-    score = np.where(ok, d.min(axis=0), -np.inf)
-    order = np.argsort(-score)
+    score = np.where(ok, d.min(axis=0), -np.inf)  # per point: the worst-separated pair
     wheel_ids = np.asarray(r.ds.wheel_id).astype(str)
     names = [" + ".join(h["effects"]) or "base model" for h in hyps]
-
-    def point(m):
-        w, ld, sl = grid[m]
-        return {"wheel": wheel_ids[w], "load_N": float(ld), "slip": float(sl),
-                "min_disagreement": float(score[m]),
-                "predictions": {names[hi]: {"drawbar_pull_N": float(preds[hi, m, 0]), "torque_Nm": float(preds[hi, m, 1]),
-                                            "sinkage_m": float(preds[hi, m, 2])} for hi in range(len(hyps))}}
-
+    k = max(int(settings.next_levels), 1)
+    # a measurement = one wheel and load with the k slip levels that separate best; scored by their mean
+    # (several levels, so that held-out cross-validation still sees the new condition when one is held out)
+    options = []
+    for w in rows:
+        for ld in loads:
+            ms = [m for m, (ww, ll, _) in enumerate(grid) if ww == w and ll == ld and np.isfinite(score[m])]
+            if len(ms) < k:
+                continue
+            best = sorted(ms, key=lambda m: -score[m])[:k]
+            best.sort(key=lambda m: grid[m][2])
+            options.append({"wheel": wheel_ids[w], "load_N": float(ld), "slips": [float(grid[m][2]) for m in best],
+                            "disagreement": [float(score[m]) for m in best],
+                            "min_disagreement": float(np.mean(score[best])), "_w": int(w)})
+    options.sort(key=lambda o: -o["min_disagreement"])
     best_pairs = [{"a": names[a], "b": names[b], "max_disagreement": float(np.max(np.where(ok, d[pi], -np.inf))),
-                   "at": point(int(np.argmax(np.where(ok, d[pi], -np.inf))))["slip"]} for pi, (a, b) in enumerate(pairs)]
-    top = [point(int(m)) for m in order[:5] if np.isfinite(score[m])]
-    # the data's own points for comparison: how well do the measured conditions separate the hypotheses?
+                   "at_slip": float(grid[int(np.argmax(np.where(ok, d[pi], -np.inf)))][2])}
+                  for pi, (a, b) in enumerate(pairs)]
+    curve = None
+    if options:  # every hypothesis along the slips of the suggested wheel and load (the report's figure)
+        w0, l0 = options[0]["_w"], options[0]["load_N"]
+        sel = [m for m, (w, ld, _) in enumerate(grid) if w == w0 and ld == l0 and ok[m]]
+        curve = {"wheel": wheel_ids[w0], "load_N": float(l0), "slips": [float(grid[m][2]) for m in sel],
+                 "noise": (scale / math.sqrt(T)).tolist(),
+                 "predictions": {names[hi]: preds[hi, sel].tolist() for hi in range(len(hyps))},
+                 "sd": {names[hi]: sds[hi, sel].tolist() for hi in range(len(hyps))}}
+    top = [{kk: v for kk, v in o.items() if kk != "_w"} for o in options[:5]]
     return {"hypotheses": names, "feasible_set": {"wheels": [wheel_ids[w] for w in rows], "loads_N": loads.tolist(),
                                                   "slips": slips.tolist()},
-            "trials": T, "suggested": top[0] if top else None, "top": top, "pairs": best_pairs,
-            "metric": ("max over drawbar pull, torque and sinkage of |y_a - y_b| / sqrt(sigma^2/T + var_a + var_b), "
-                       "the smallest over all pairs of hypotheses; sigma the noise of one trial, var the parameter "
-                       "uncertainty of each fitted hypothesis (delta method)")}
+            "trials": T, "levels": k, "suggested": top[0] if top else None, "top": top, "pairs": best_pairs,
+            "curve": curve,
+            "metric": ("per slip level: max over drawbar pull, torque and sinkage of |y_a - y_b| / sqrt(sigma^2/T + "
+                       "var_a + var_b), the smallest over all pairs of hypotheses (sigma the noise of one trial, var the "
+                       "parameter uncertainty of each fitted hypothesis, delta method); a measurement (wheel, load, "
+                       "its best k slip levels) scores the mean over its levels")}

@@ -50,10 +50,10 @@ def _residual_figure(ds: WheelDataset, res: DiscoveryResult, path: Path, meta):
 
 def _ranking_figure(res: DiscoveryResult, path: Path, meta):
     plt = _plt()
-    its = sorted({c["iteration"] for c in res.candidates})
+    its = sorted({c["iteration"] for c in res.candidates if c.get("stage", "registry") == "registry"})
     fig, axes = plt.subplots(1, max(len(its), 1), figsize=(4.2 * max(len(its), 1), 3.4), squeeze=False)
     for ax, it in zip(axes[0], its):
-        cs = [c for c in res.candidates if c["iteration"] == it]
+        cs = [c for c in res.candidates if c["iteration"] == it and c.get("stage", "registry") == "registry"]
         cs.sort(key=lambda c: -c["cv_gain"])
         ax.barh([c["name"] for c in cs], [100 * c["cv_gain"] for c in cs],
                 color=["tab:green" if c["accepted"] else "0.6" for c in cs])
@@ -100,6 +100,74 @@ def _curves_figure(ds: WheelDataset, res: DiscoveryResult, path: Path, meta):
     return save(fig, path, meta)
 
 
+def _next_figure(res: DiscoveryResult, path: Path, meta):
+    """The hypotheses that fit as well, predicted along the slips of the suggested wheel and load (+-2 sd of
+    their parameter uncertainty), with the suggested slip marked."""
+    nm = res.next_measurement
+    c = nm["curve"]
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    x = np.asarray(c["slips"])
+    for name, y in c["predictions"].items():
+        y, sd = np.asarray(y), np.asarray(c["sd"][name])
+        for qi, (ax, sc) in enumerate(zip(axes, (1, 1, 1e3))):
+            line, = ax.plot(x, y[:, qi] * sc, "-o", ms=3, label=name)
+            ax.fill_between(x, (y[:, qi] - 2 * sd[:, qi]) * sc, (y[:, qi] + 2 * sd[:, qi]) * sc,
+                            color=line.get_color(), alpha=0.2)
+    for ax, yl in zip(axes, ("drawbar pull [N]", "torque [N m]", "sinkage [mm]")):
+        for x0 in nm["suggested"]["slips"]:
+            ax.axvline(x0, color="k", ls="--", lw=0.8)
+        ax.set_xlabel("slip [-]")
+        ax.set_ylabel(yl)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, title=f"wheel {c['wheel']}, {c['load_N']:g} N; dashed: suggested", title_fontsize=7)
+    fig.tight_layout()
+    return save(fig, path, meta)
+
+
+def _hypothesis_blocks(res: DiscoveryResult, out: Path, meta) -> list:
+    p = res.proposal
+    blocks = [("h2", "5. Proposal beyond the registry")]
+    if p is None:
+        blocks.append(("p", "None sought: the named model leaves no held-out gap above the proposal threshold."))
+    elif not p.get("proposed"):
+        br = p.get("best_refused")
+        blocks.append(("p", f"Correction terms were tried ({p['terms_tried']}) and none passed the acceptance tests"
+                            + (f"; the best, {br['terms'][0]} (held-out gain {100 * br['cv_gain']:.1f} %), was refused: "
+                               f"{'; '.join(br['reasons'])}" if br else "") + "."))
+    else:
+        blocks += [("p", f"Unnamed hypothesis: {p['formula']}. Held-out gap {p['gap_before']:.3g} -> "
+                         f"{p['gap_after']:.3g} noise units (gain {100 * p['cv_gain']:.1f} %), fitted jointly with "
+                         "the soil. It is a correction, not a named effect: the registry effect it most resembles is "
+                         "listed by the correlation of the changes each makes to the residuals."),
+                   ("table", (["named effect", "residual-signature correlation"],
+                              [[d["effect"], d["correlation"]] for d in p["resembles"]]))]
+    if res.hypotheses:
+        blocks += [("h2", "6. Hypotheses and their scores"),
+                   ("p", "Rival explanations refitted on the same held-out folds: 'fits as well' = not significantly "
+                         "worse than the best (one-sided paired t test over held-out levels, p >= 0.05) and a held-out "
+                         "gap of at most 2 noise units."),
+                   ("table", (["effects / terms", "kind", "held-out gap", "p (worse than best)", "parameters",
+                               "fits as well"],
+                              [[" + ".join(h["effects"]) or "base", h["kind"], h["gap"], h["p_worse_than_best"],
+                                h["parameters"], "yes" if h["fits_as_well"] else "no"] for h in res.hypotheses]))]
+    nm = res.next_measurement
+    if nm and nm.get("suggested"):
+        fs = nm["feasible_set"]
+        blocks += [("h2", "7. The next measurement"),
+                   ("p", f"Several hypotheses fit as well; the measurement that best separates them, from the feasible "
+                         f"set wheels {', '.join(fs['wheels'])}, loads {', '.join(f'{x:g}' for x in fs['loads_N'])} N, "
+                         f"slips {', '.join(f'{x:g}' for x in fs['slips'])}, with {nm['trials']} trials: wheel "
+                         f"{nm['suggested']['wheel']} at {nm['suggested']['load_N']:g} N, slips "
+                         f"{', '.join(f'{x:g}' for x in nm['suggested']['slips'])}. Score: {nm['metric']}."),
+                   ("table", (["wheel", "load [N]", "slips", "predicted disagreement per slip [noise units]", "score"],
+                              [[t["wheel"], t["load_N"], ", ".join(f"{x:g}" for x in t["slips"]),
+                                ", ".join(f"{x:.2g}" for x in t["disagreement"]), t["min_disagreement"]]
+                               for t in nm["top"]])),
+                   ("img", _next_figure(res, out / "next_measurement.png", meta))]
+    return blocks
+
+
 def write(res: DiscoveryResult, ds: WheelDataset, out: Path, meta: dict) -> None:
     out = Path(out)
     write_json(out / "discovery.json", res.to_json(), meta=meta)
@@ -137,8 +205,8 @@ def write(res: DiscoveryResult, ds: WheelDataset, out: Path, meta: dict) -> None
         ("p", "Each candidate is refitted with the current model and scored on held-out slip levels; accepted "
               "only if the improvement is significant and at least 5 %, BIC drops by more than 10, and its "
               "parameters are plausible and identifiable."),
-        ("table", (["iteration", "effect", "held-out gain", "p", "dBIC", "parameters", "accepted", "why not"],
-                   [[c["iteration"], c["name"], f"{100 * c['cv_gain']:.1f} %", c["p_value"], c["delta_bic"],
+        ("table", (["stage", "round", "effect / term", "held-out gain", "p", "dBIC", "parameters", "accepted", "why not"],
+                   [[c.get("stage", "registry"), c["iteration"], c["name"], f"{100 * c['cv_gain']:.1f} %", c["p_value"], c["delta_bic"],
                      ", ".join(f"{k} = {v:.3g}" for k, v in c["params"].items()), "yes" if c["accepted"] else "no",
                      "; ".join(c["reasons"])] for c in res.candidates])),
         ("img", figs["ranking"]),
@@ -146,6 +214,7 @@ def write(res: DiscoveryResult, ds: WheelDataset, out: Path, meta: dict) -> None
         ("img", figs["curves"]),
         ("table", (["parameter", "before", "after"],
                    [[k, res.params_before.get(k, float("nan")), v] for k, v in res.params_after.items()])),
+    ] + _hypothesis_blocks(res, out, meta) + [
         ("p", "Notes: " + ("; ".join(res.notes) if res.notes else "none")),
     ]
     html_lib.write(out, "report", "rcast discovery report", blocks)

@@ -5,7 +5,7 @@ Steps (``rcast discover``):
 a. numerics first: at the base fit, predictions with the production quadrature order are compared with
    64 nodes per panel (over 5x finer), and the steady-state load balance residual is checked; both are reported relative to
    the measurement noise, so numerical error is never mistaken for missing physics;
-b. fit the base model (multi-start Adam + Levenberg-Marquardt, :mod:`rcast_jax.fitting`);
+b. fit the base model (multi-start Levenberg-Marquardt from starts spread around the initial soil);
 c. residual diagnostics: standardised residuals against slip, load, grouser count and sinkage (slope
    tests), and a lack-of-fit F test per quantity (scatter of the slip-level means about the model against
    the trial scatter within levels: the measured noise model);
@@ -17,15 +17,25 @@ e. a candidate is accepted only if (1) its held-out improvement is significant (
    identifiable (a finite standard error and a variance inflation below 1e4, i.e. not a combination of the
    other free parameters; the 95 % intervals are reported);
    the best accepted candidate is added and the loop repeats until nothing more is accepted;
-f. the gap before and after: the RMS standardised residual on held-out slip levels (1 = noise level).
+f. where the named effects leave a held-out gap above ``propose_above``, a **proposal**: correction terms
+   (:mod:`rcast_jax.terramechanics.terms`, stress-level changes as functions of slip, sinkage, lug density and
+   arc position) selected the same way and by the same tests, reported as an unnamed hypothesis with its
+   formula, held-out gain and the named effect it most resembles (:mod:`rcast_jax.discovery.hypotheses`);
+g. **rival hypotheses** (the named model with a selected effect swapped for one that scored as well, pairs of
+   the best single effects, the proposal) scored on the same folds; where several fit as well, the **next
+   measurement** (wheel, load, slip levels from a stated feasible set) that best separates them;
+h. the gap before and after: the RMS standardised residual on held-out slip levels (1 = noise level), and a
+   verdict that is never silent above 2 noise units.
 
-Efficiency: every model in the loop is the full model (all effects compiled in) with the effects that
-are off held at their parameter value 0, which is exactly the base model (each effect vanishes with its
-parameter, tested). So one compiled program fits every candidate, fold and data set: a batch of
+Efficiency: every model in the loop is the full model (all effects and correction terms compiled in) with
+those that are off held at their parameter value 0, which is exactly the base model (each vanishes with its
+parameter, tested). So one compiled program fits the base model, every candidate, fold and data set and
+predicts the next measurement: a batch of
 Levenberg-Marquardt fits warm-started from the current optimum (vmapped), with per-fit masks, in chunks of
-``CHUNK`` fits; the LM loop of a chunk stops as soon as all its fits have converged, and one forward-mode
-pass per iteration gives both residuals and Jacobian. Timing: ``rcast bench --suite discover`` (200-row
-data sets end to end; results/bench/).
+``chunk_size()`` fits (8 on a CPU, 128 on a GPU); the LM loop of a chunk stops as soon as all its fits have
+converged, one forward-mode pass per iteration gives both residuals and Jacobian, and the Jacobian has a column
+per free parameter of the fit only (K slots), not one per parameter of the full model. Timing: ``rcast bench
+--suite discover`` (data sets end to end, cold and warm compilation cache; results/bench/).
 """
 from __future__ import annotations
 
@@ -73,7 +83,8 @@ class DiscoverySettings:
     pair_top: int = 4              # pairs among this many best single effects of the first round
     next_loads: tuple | None = None  # feasible set of the next measurement (None: from the data, see hypotheses)
     next_slips: tuple | None = None
-    next_trials: int = 3           # repeats planned at the suggested measurement
+    next_trials: int = 3           # repeats planned at each slip level of the suggested measurement
+    next_levels: int = 3           # slip levels of the suggested measurement (one wheel, one load)
     fit: engine.FitSettings = engine.FitSettings(starts=4, adam_max_chunks=4)
 
 
@@ -138,8 +149,21 @@ def _lm_batch(problem, iters, base, data_b, u0_b, idx_b, valid_b, fixed_b):
     return jax.vmap(one)(data_b, u0_b, idx_b, valid_b, fixed_b)
 
 
-CHUNK = 8  # fits per compiled call: every batch is cut into chunks of this size (one compiled shape); small,
-#           because the last chunk is padded with copies and a chunk's LM loop runs until its slowest fit ends
+CHUNK_CPU = 8    # fits per compiled call on a CPU: every batch is cut into chunks of this size (one compiled
+#                  shape); small, because the last chunk is padded with copies and a chunk's LM loop runs until its
+#                  slowest fit ends
+CHUNK_GPU = 128  # on an accelerator a whole round (candidates x folds x data sets) is one call: lanes are cheap
+
+
+def chunk_size() -> int:
+    """Fits per compiled call on the default device (``RCAST_DISCOVER_CHUNK`` overrides)."""
+    import os
+    env = os.environ.get("RCAST_DISCOVER_CHUNK")
+    if env:
+        return max(int(env), 1)
+    return CHUNK_CPU if jax.default_backend() == "cpu" else CHUNK_GPU
+
+
 SLOTS_EXTRA = 8  # free-parameter slots of a fit beyond the base parameters (one compiled shape while the
 #                  active effects, the candidate and any correction terms have at most this many parameters)
 
@@ -161,18 +185,19 @@ def _run_chunks(problem, iters, base, items, fixed, jacobians=False):
     p = len(problem.space.names)
     k = _slots(problem, [it[2] for it in items])
     us, chis, fishers, dones, res, ys, jacs = [], [], [], [], [], [], []
-    for c0 in range(0, len(items), CHUNK):
-        chunk = items[c0:c0 + CHUNK]
+    size = chunk_size()
+    for c0 in range(0, len(items), size):
+        chunk = items[c0:c0 + size]
         n = len(chunk)
-        chunk = chunk + [chunk[-1]] * (CHUNK - n)
+        chunk = chunk + [chunk[-1]] * (size - n)
         data_b = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[it[0] for it in chunk])
         u0_b = jnp.asarray(np.stack([it[1] for it in chunk]))
-        idx = np.full((CHUNK, k), p, dtype=np.int32)
-        valid = np.zeros((CHUNK, k))
+        idx = np.full((size, k), p, dtype=np.int32)
+        valid = np.zeros((size, k))
         for i, it in enumerate(chunk):
             free = np.flatnonzero(np.asarray(it[2]) > 0)
             idx[i, :len(free)], valid[i, :len(free)] = free, 1.0
-        fixed_b = jnp.asarray(np.tile(fixed, (CHUNK, 1)))
+        fixed_b = jnp.asarray(np.tile(fixed, (size, 1)))
         u, f, done, fisher, chi2, y, jac = _lm_batch(problem, jnp.asarray(iters), base, data_b, u0_b, jnp.asarray(idx),
                                                 jnp.asarray(valid), fixed_b)
         meas, scale, m = (np.asarray(x) for x in (data_b.meas, data_b.scale, data_b.mask))
@@ -278,11 +303,13 @@ def _numerics_program(spec, order: int):
     return jax.jit(jax.vmap(row, in_axes=(None, 0, 0, 0, 0, 0, 0)))
 
 
-def numerics_check(problem: _Problem, base: Soil, data: FitData, u, mask, fixed, order: int) -> dict:
-    """Quadrature and steady-state convergence at the fitted parameters, relative to the noise scale."""
+def numerics_check(problem: _Problem, base: Soil, data: FitData, u, mask, fixed, order: int, effects=()) -> dict:
+    """Quadrature and steady-state convergence at the fitted parameters, relative to the noise scale. Only the
+    ``effects`` that are on are compiled in (the others are 0 at the base fit: exactly the base model), which
+    keeps this check's two compiled programs small."""
     phys = _physical(problem, jnp.asarray(u), jnp.asarray(mask), jnp.asarray(fixed))
     soil = base.set(**phys)
-    spec = problem.model.spec
+    spec = dataclasses.replace(problem.model.spec, effects=tuple(effects))
     ya, yb, bal, bal_fine = _numerics_program(spec, order)(soil, data.radius, data.width, data.grouser_count,
                                                           data.grouser_height, data.load, data.slip)
     err = np.max(np.abs(np.asarray(ya) - np.asarray(yb)), axis=0) / np.asarray(data.scale)
@@ -330,9 +357,9 @@ def diagnostics(ds: WheelDataset, levels: Levels, r: np.ndarray, n_params: int, 
 
 
 def _standardised(ds, data: FitData, r_scaled: np.ndarray) -> np.ndarray:
-    m = np.asarray(data.mask).astype(bool)
-    r = np.where(m, r_scaled, np.nan)
-    return r[: len(ds)]
+    n = len(ds)  # data sets of different sizes share one padded batch: the first n rows are this set's
+    m = np.asarray(data.mask)[:n].astype(bool)
+    return np.where(m, np.asarray(r_scaled)[:n], np.nan)
 
 
 @dataclasses.dataclass
@@ -394,24 +421,33 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
         runs.append(_Run(ds=ds, data=pad(fd, rows), levels=lv, folds=folds, notes=list(notes),
                          active=list(base_effects), base_effects=base_effects))
 
-    # b. base fits (multi-start Adam + LM), all data sets in one batch
+    # b. base fits: multi-start Levenberg-Marquardt (starts spread around the initial soil; the best chi^2 wins),
+    #    all data sets and starts in one batch, in the same compiled program as every later fit
     base_space = Space(tuple(n for n, o in zip(names, problem.owner) if o == "" or o in base_effects))
-    base_model = SteadyModel(ModelSpec(effects=base_effects))
     u0 = base_space.from_physical({n: float(soil_init.get(n)) if n in settings.base_free else effect_defaults[n]
                                    for n in base_space.names})
     log(f"fitting the base model to {len(runs)} data set(s)")
-    batch = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[r.data for r in runs])
-    u_base, *_ = engine.fit_many(base_model, base_space, soil_init, batch, u0, settings.fit)
+    n_starts = min(max(settings.fit.starts, CHUNK_CPU // len(runs)), CHUNK_CPU)  # fill a CPU chunk: extra starts free
+    starts = np.asarray(engine.start_points(base_space, u0, dataclasses.replace(settings.fit, starts=n_starts)))
+    items = []
+    for r in runs:
+        for su in starts:
+            u = np.array([su[base_space.names.index(n)] if n in base_space.names else
+                          problem.space.transforms[i].inverse(effect_defaults[n]) for i, n in enumerate(names)])
+            items.append((r.data, u, mask_for(r.active)))
+    u_fit, chi2_fit, *_ = _run_chunks(problem, settings.polish_iters, soil_init, items, fixed)
+    chi2_fit = np.where(np.isfinite(chi2_fit), chi2_fit, np.inf).reshape(len(runs), n_starts)
+    u_base = [u_fit[k * n_starts + int(np.argmin(chi2_fit[k]))] for k in range(len(runs))]
+    log(f"base fit done ({time.time() - t0:.1f} s)")
     start_u = []
-    for r, ub in zip(runs, u_base):
-        u = np.array([ub[base_space.names.index(n)] if n in base_space.names else
-                      problem.space.transforms[i].inverse(effect_defaults[n]) for i, n in enumerate(names)])
+    for r, u in zip(runs, u_base):
         start_u.append(u)
         # a. numerics (at the base fit)
         r.numerics = numerics_check(problem, soil_init, r.data, u, mask_for(r.active), fixed,
-                                    settings.quad_check_order)
+                                    settings.quad_check_order, r.active)
         if not r.numerics["ok"]:
             r.notes.append("numerical error is not negligible against the noise: " + str(r.numerics))
+    log(f"numerics checked ({time.time() - t0:.1f} s)")
 
     def fold_masks(r: _Run):
         rm = np.asarray(r.data.row_mask)
@@ -636,9 +672,9 @@ def verdict(selected: list, gap_after: float, worst: list, candidates: list, pro
             f"{' + '.join(h['effects']) or 'base model'} (gap {h['gap']:.2f})" for h in amb))
         sug = (next_measurement or {}).get("suggested")
         if sug:
-            out += (f". Next measurement to separate them: wheel {sug['wheel']} at {sug['load_N']:g} N, slip "
-                    f"{sug['slip']:g} ({next_measurement['trials']} trials; predicted disagreement "
-                    f"{sug['min_disagreement']:.1f} noise units)")
+            out += (f". Next measurement to separate them: wheel {sug['wheel']} at {sug['load_N']:g} N, slips "
+                    f"{', '.join(f'{x:g}' for x in sug['slips'])} ({next_measurement['trials']} trials each; predicted "
+                    f"disagreement {sug['min_disagreement']:.1f} noise units)")
     return out
 
 

@@ -7,6 +7,8 @@ differentiation, dh/dp = -(dFz/dp)/(dFz/dh), through ``jax.lax.custom_root``, ne
 """
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 
@@ -47,6 +49,29 @@ def solve_sinkage(soil: Soil, wheel: Wheel, load, slip, tan_beta=0.0, spec: Mode
 
 
 def steady_state(soil: Soil, wheel: Wheel, load, slip, tan_beta=0.0, spec: ModelSpec = ModelSpec()) -> SoilForces:
-    """Steady-state forces of a wheel under ``load`` [N] at slip ``s`` (forward travel)."""
+    """Steady-state forces of a wheel under ``load`` [N] at slip ``s`` (forward travel).
+
+    Derivatives: F(h*(p), p) with Fz(h*, p) = W, so dF = dF/dp dp + dF/dh dh, dh = (dW - dFz/dp dp) / (dFz/dh)
+    (implicit function theorem). The rule below evaluates dF/dp dp for all outputs in one forward-mode pass and
+    dF/dh in one more, i.e. K + 1 force evaluations for K tangent directions (jacfwd); differentiating the
+    sinkage solve and the forces separately would take 2 K + 1."""
+    return _steady(spec, soil, wheel, load, slip, tan_beta)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _steady(spec, soil, wheel, load, slip, tan_beta):
     h = solve_sinkage(soil, wheel, load, slip, tan_beta, spec)
     return forces_at_slip(soil, wheel, h, slip, tan_beta, spec)
+
+
+@_steady.defjvp
+def _steady_jvp(spec, primals, tangents):
+    soil, wheel, load, slip, tan_beta = primals
+    d_soil, d_wheel, d_load, d_slip, d_tan = tangents
+    h = solve_sinkage(soil, wheel, load, slip, tan_beta, spec)  # differentiable (custom_root): higher orders too
+    out, d_p = jax.jvp(lambda so, wh, sl, tb: forces_at_slip(so, wh, h, sl, tb, spec),
+                       (soil, wheel, slip, tan_beta), (d_soil, d_wheel, d_slip, d_tan))
+    _, d_h = jax.jvp(lambda hh: forces_at_slip(soil, wheel, hh, slip, tan_beta, spec), (h,), (jnp.ones_like(h),))
+    slope = d_h.vertical_force
+    dh = (d_load - d_p.vertical_force) / jnp.where(slope > 0.0, slope, 1.0)
+    return out, jax.tree_util.tree_map(lambda a, b: a + b * dh, d_p, d_h)

@@ -1,0 +1,69 @@
+"""Discovery beyond one named answer (rcast_jax/discovery/hypotheses.py): proposals of correction terms when
+the registry has no answer, rival hypotheses that fit as well, and the next measurement that separates them.
+Small synthetic sets; every data set of a test goes through one batched discovery."""
+from __future__ import annotations
+
+import pytest
+
+from rcast_jax.discovery.workflow import DiscoverySettings, discover_many
+from rcast_jax.fitting import synthetic
+from rcast_jax.terramechanics import ModelSpec, load_soil, make_wheel
+from rcast_jax.wheeldata.format import concat
+from tests import alt_models
+from tests.test_discovery import LOADS, SLIPS
+
+
+@pytest.mark.slow
+def test_proposals_close_gaps_the_registry_cannot_and_base_only_proposes_nothing():
+    """Two hidden effects with no registry entry (the entry of one is removed for the test; the other is
+    written in another author's form, Coulomb's lug pressure with wall friction, with the registry's
+    grouser_thrust removed): the proposal shrinks the held-out gap (in excess of the noise level, 1) by at least
+    half and states a formula; base-only data (our quadrature and another one): nothing proposed."""
+    wheels = [("smooth", 0.1, 0.06, 0, 0.0), ("g12", 0.1, 0.06, 12, 0.008)]
+    sm = [("smooth", make_wheel(0.1, 0.06)), ("g12", make_wheel(0.1, 0.06, 12, 0.008))]
+    sets = [synthetic.make_dataset(load_soil("lete_sand"), sm, LOADS, SLIPS, trials=2, seed=31,
+                                   spec=ModelSpec(effects=("slip_sinkage",))),
+            alt_models.dataset(load_soil("lete_sand"), wheels, LOADS, SLIPS, 2, 32, synthetic.DEFAULT_NOISE,
+                               coulomb_lugs=True),
+            synthetic.make_dataset(load_soil("hit_lss1"), sm, LOADS, SLIPS, trials=2, seed=33),
+            alt_models.dataset(load_soil("dry_sand"), wheels, LOADS, SLIPS, 2, 34, synthetic.DEFAULT_NOISE)]
+    removed = ("slip_sinkage", "grouser_thrust")
+    res = discover_many(sets, load_soil("dry_sand"), settings=DiscoverySettings(exclude_effects=removed))
+    for r in res[:2]:
+        p = r.proposal
+        assert p and p["proposed"], (r.verdict, p)
+        assert not set(r.selected_effects) & set(removed)
+        excess_before, excess_after = r.gap_before - 1.0, p["gap_after"] - 1.0
+        assert excess_after <= 0.5 * excess_before, (r.gap_before, r.gap_after, p["gap_after"], p["terms"])
+        assert p["formula"] and "a = " in p["formula"] and p["resembles"]
+        assert "Proposed (unnamed hypothesis)" in r.verdict
+    for r in res[2:]:
+        assert r.selected_effects == [] and not (r.proposal and r.proposal.get("proposed")), r.verdict
+        assert r.hypotheses == [] and r.next_measurement is None
+
+
+@pytest.mark.slow
+def test_the_suggested_measurement_separates_two_explanations():
+    """slip_sinkage + bulldozing hidden in driving data of a smooth wheel at two loads: stress_peak_shift +
+    bulldozing explains the data as well (both are reported, with their scores); the suggested measurement
+    from the stated feasible set (one wheel and load, three slip levels), generated with the true model and
+    added, lets the workflow name the true pair, which is then also the best-scoring hypothesis."""
+    true_soil, spec = load_soil("lete_sand"), ModelSpec(effects=("slip_sinkage", "bulldozing"))
+    wheel = [("smooth", make_wheel(0.1, 0.06))]
+    first = synthetic.make_dataset(true_soil, wheel, [30.0, 60.0], [0.1, 0.2, 0.3, 0.4, 0.5], trials=3, seed=2,
+                                   spec=spec)
+    st = DiscoverySettings(next_loads=(20.0, 30.0, 60.0, 90.0), next_slips=(-0.6, -0.3, 0.1, 0.3, 0.5, 0.7, 0.9))
+    r1, = discover_many([first], load_soil("dry_sand"), settings=st)
+    amb = [h for h in r1.hypotheses if h["fits_as_well"]]
+    assert len(amb) >= 2, [(h["effects"], h["gap"], h["p_worse_than_best"]) for h in r1.hypotheses]
+    assert ["bulldozing", "slip_sinkage"] in [sorted(h["effects"]) for h in amb]
+    nm = r1.next_measurement
+    sug = nm["suggested"]
+    assert sug["load_N"] in st.next_loads and set(sug["slips"]) <= set(st.next_slips) and len(sug["slips"]) == 3
+    assert sug["min_disagreement"] > 2.0 and "Next measurement" in r1.verdict
+    extra = synthetic.make_dataset(true_soil, wheel, [sug["load_N"]], sug["slips"], trials=nm["trials"], seed=3,
+                                   spec=spec)
+    r2, = discover_many([concat([first, extra])], load_soil("dry_sand"), settings=st)
+    assert sorted(r2.selected_effects) == ["bulldozing", "slip_sinkage"], (r2.verdict, r2.hypotheses)
+    best = min(r2.hypotheses, key=lambda h: h["gap"])
+    assert sorted(best["effects"]) == ["bulldozing", "slip_sinkage"], r2.hypotheses
