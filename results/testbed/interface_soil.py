@@ -32,7 +32,8 @@ def main(fit_dir, base_name, out, *overrides):
     extra = dict(o.split("=", 1) for o in overrides)
     soil.update({k: float(v) for k, v in extra.items()})
     base = {k: soil[k] for k in BASE_NAMES}
-    lines = [f"# {base_name} with the rim interface (e_d, e_a) of the CMU fit {fit_dir} (results/testbed/interface_soil.py)",
+    lines = [f"# {base_name} with the rim interface (e_d, e_a) of the CMU fit {fit_dir}"
+             + (f", then {', '.join(overrides)} (a sensitivity)" if overrides else "") + " (results/testbed/interface_soil.py)",
              f'name = "{Path(out).stem}"',
              f'source = "{soil_source(base_name)}; rim_friction_deficit and rim_adhesion_deficit fitted to the CMU '
              f'K10-mini smooth + grousered data ({fit_dir}/fit.json)' +
