@@ -186,11 +186,12 @@ DISCOVER_CASES = (("slip_sinkage", ("slip_sinkage",)), ("slip_sinkage+bulldozing
 DISCOVER_SLIPS = (-0.4, -0.2, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
 
 
-def discover_case(cases=DISCOVER_CASES, trials=5, seed=11, timeout_s=1800, slips=DISCOVER_SLIPS):
+def discover_case(cases=DISCOVER_CASES, trials=5, seed=11, timeout_s=1800, slips=DISCOVER_SLIPS, on_row=None):
     """End-to-end ``rcast discover`` on synthetic data sets (2 wheels x 2 loads x slips x trials: 200 rows by
     default, lete_sand plus the hidden effects, noise per trial), each in a fresh process: the wall time
     includes start-up, compilation and the report, i.e. what a user waits for. Each set runs twice with a
-    persistent compilation cache that starts empty: ``wall_s`` cold, ``warm_wall_s`` the second run."""
+    persistent compilation cache that starts empty: ``wall_s`` cold, ``warm_wall_s`` the second run. The
+    workflow's own phase times (base fit, each round) are in the log lines of ``rcast discover``."""
     import json
     import subprocess
     import sys
@@ -229,6 +230,8 @@ def discover_case(cases=DISCOVER_CASES, trials=5, seed=11, timeout_s=1800, slips
             else:
                 row["error"] = r.stderr[-1000:]
             out.append(row)
+            if on_row is not None:  # e.g. save the rows so far: a run stopped by a time limit keeps them
+                on_row(out)
     return out
 
 

@@ -74,7 +74,10 @@ def run(args: argparse.Namespace) -> int:
         log(f"discover: rcast discover end to end on {20 * args.discover_slips}-row data sets (fresh process each, cold and warm cache)")
         import numpy as np
         pick = np.round(np.linspace(0, len(suites.DISCOVER_SLIPS) - 1, args.discover_slips)).astype(int)
-        res["discover"] = suites.discover_case(slips=[suites.DISCOVER_SLIPS[i] for i in pick])
+        def partial(rows):
+            res["discover"] = rows
+            save()
+        res["discover"] = suites.discover_case(slips=[suites.DISCOVER_SLIPS[i] for i in pick], on_row=partial)
         save()
     if "grad" in suites_on:
         log("grad: value_and_grad through 1000 steps")

@@ -20,7 +20,7 @@ def register(sub) -> None:
     p.add_argument("--next-loads", default=None, help="feasible loads [N] of the next measurement, comma-separated "
                    "(default: the data's loads, half the smallest and 1.5 x the largest)")
     p.add_argument("--next-slips", default=None, help="feasible slips of the next measurement, comma-separated "
-                   "(default: -0.6 to 0.9 in steps of 0.1)")
+                   "(default: -0.6 to 0.9 in steps of 0.1; write --next-slips=-0.5,0.2 when the first is negative)")
     p.add_argument("--next-trials", type=int, default=3, help="repeats planned at each level of the next measurement")
     p.add_argument("--next-levels", type=int, default=3, help="slip levels of the next measurement")
     p.add_argument("--out", required=True)
