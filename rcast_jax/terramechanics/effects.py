@@ -152,10 +152,9 @@ def skid_wedge_mobilisation(radius, theta_f, theta_r, kappa, shear_modulus):
     The rim's shear displacement at the exit angle, j_e = r [(theta_f - theta_r) - kappa (sin theta_f -
     sin theta_r)] (the Wong-Reece displacement accumulated over the whole arc), is negative only in skid past
     kappa = (theta_f - theta_r) / (sin theta_f - sin theta_r), where the rim slides forward over the soil
-    (shear reversed behind theta_0) and pushes the soil ahead; the
-    wedge is mobilised like the shear, m_w = 1 - exp(-max(-j_e, 0) / K) (Janosi-Hanamoto). In driving and at
-    s = 0, j_e >= 0 (theta - sin theta grows, kappa <= 1), so m_w = 0 exactly; a locked wheel (kappa at its
-    clamp 100) has m_w = 1 to rounding."""
+    (shear reversed behind theta_0) and pushes the soil ahead; the wedge is mobilised like the shear,
+    m_w = 1 - exp(-max(-j_e, 0) / K) (Janosi-Hanamoto). In driving and at s = 0, j_e >= 0 (theta - sin theta
+    grows, kappa <= 1), so m_w = 0 exactly; a locked wheel (kappa at its clamp 100) has m_w = 1 to rounding."""
     j_exit = radius * ((theta_f - theta_r) - kappa * (jnp.sin(theta_f) - jnp.sin(theta_r)))
     return -jnp.expm1(-jnp.maximum(-j_exit, 0.0) / shear_modulus)
 
