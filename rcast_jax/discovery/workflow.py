@@ -476,7 +476,20 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             fm = fold_masks(r)
             spans.append((len(items), len(fm)))
             items += [(r.data.replace(row_mask=jnp.asarray(f)), u0m, m) for f in fm]
-        u, chi2, fisher, done, r_all, y_all = _run_chunks(problem, iters or settings.lm_iters, soil_init, items, fixed)
+        # two passes: every model on all its training rows first, then its folds warm-started from that optimum
+        # (a fold drops a sixth of the levels: its optimum is a few LM steps away, not a whole refit)
+        full = [i0 for i0, _ in spans]
+        n_it = iters or settings.lm_iters
+        u1, chi1, fis1, done1, r1, y1 = _run_chunks(problem, n_it, soil_init, [items[i] for i in full], fixed)
+        fold_items = [(items[i0 + fi][0], u1[j], items[i0][2]) for j, (i0, k) in enumerate(spans) for fi in range(1, k)]
+        r_all = np.zeros((len(items),) + r1.shape[1:])
+        if fold_items:
+            r_all[[i for i0, k in spans for i in range(i0 + 1, i0 + k)]] = \
+                _run_chunks(problem, settings.lm_iters, soil_init, fold_items, fixed)[4]
+        u, chi2, fisher, done, y_all = {}, {}, {}, {}, {}
+        for j, i0 in enumerate(full):
+            u[i0], chi2[i0], fisher[i0], done[i0], y_all[i0] = u1[j], chi1[j], fis1[j], done1[j], y1[j]
+            r_all[i0] = r1[j]
         out = []
         for (r, act, _), (i0, k) in zip(jobs, spans):
             n = len(r.ds)
@@ -671,7 +684,11 @@ def verdict(selected: list, gap_after: float, worst: list, candidates: list, pro
         out += (". These fit the held-out data equally well: " + "; ".join(
             f"{' + '.join(h['effects']) or 'base model'} (gap {h['gap']:.2f})" for h in amb))
         sug = (next_measurement or {}).get("suggested")
-        if sug:
+        if sug and sug["min_disagreement"] < GAP_SAY:
+            out += (f". No measurement of the feasible set separates them by more than {GAP_SAY:g} noise units (best: "
+                    f"wheel {sug['wheel']} at {sug['load_N']:g} N, slips {', '.join(f'{x:g}' for x in sug['slips'])}, "
+                    f"{sug['min_disagreement']:.1f} noise units): they are equivalent for these conditions")
+        elif sug:
             out += (f". Next measurement to separate them: wheel {sug['wheel']} at {sug['load_N']:g} N, slips "
                     f"{', '.join(f'{x:g}' for x in sug['slips'])} ({next_measurement['trials']} trials each; predicted "
                     f"disagreement {sug['min_disagreement']:.1f} noise units)")
