@@ -7,7 +7,8 @@
   residual signatures, i.e. of the changes each makes to the standardised residuals of the named model on the
   measured points (both fitted to the same data).
 * **Rivals**: the named model, the same model with one selected effect swapped for a candidate that scored
-  as well in its round, pairs of the best single candidates of the first round, and the proposal are refitted
+  as well in its round, pairs of the best single candidates of the first round (each with a held-out gain of at
+  least ``min_gain`` on its own), and the proposal are refitted
   and scored on the same held-out folds. Every hypothesis that is not significantly worse than the best one
   (one-sided paired t test over the held-out levels, p >= ``p_value``) and leaves a held-out gap of at most
   ``FITS_GAP`` noise units fits the data as well: all of them are reported.
@@ -120,8 +121,9 @@ def rivals(runs, evaluate, problem, soil_init, fixed, settings, log, run_chunks)
                 if p_worse >= settings.p_value:
                     want.append([x for x in named if x != e] + [c])
         first = r.round_evals.get(("registry", 1), {})
-        top = sorted((c for c, (cand, _) in first.items() if np.isfinite(cand.cv_score)),
-                     key=lambda c: first[c][0].cv_score)[: settings.pair_top]
+        # pairs of the best single effects of round 1 that each improved the held-out score by >= min_gain
+        top = sorted((c for c, (cand, _) in first.items() if np.isfinite(cand.cv_score)
+                      and cand.cv_gain >= settings.min_gain), key=lambda c: first[c][0].cv_score)[: settings.pair_top]
         want += [list(base) + list(pair) for pair in itertools.combinations(top, 2)]
         queued = set(have)
         for act in want:

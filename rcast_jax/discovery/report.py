@@ -68,10 +68,13 @@ def _ranking_figure(res: DiscoveryResult, path: Path, meta):
 def _curves_figure(ds: WheelDataset, res: DiscoveryResult, path: Path, meta):
     from rcast_jax.fitting.data import slip_levels
     from rcast_jax.terramechanics import effect_names
+    from rcast_jax.terramechanics.effects import get as get_effect
     plt = _plt()
     levels = slip_levels(ds)
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    spec = ModelSpec(effects=effect_names())
+    # only the effects that are on in either model (the others are 0 there): a smaller program to compile
+    on = set(res.params_before) | set(res.params_after)
+    spec = ModelSpec(effects=tuple(e for e in effect_names() if any(p.name in on for p in get_effect(e).params)))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for gi, g in enumerate(sorted(set(levels.group_of))):
         c = colors[gi % len(colors)]
