@@ -15,10 +15,12 @@ from tests.test_discovery import LOADS, SLIPS
 
 @pytest.mark.slow
 def test_proposals_close_gaps_the_registry_cannot_and_base_only_proposes_nothing():
-    """Two hidden effects with no registry entry (the entry of one is removed for the test; the other is
-    written in another author's form, Coulomb's lug pressure with wall friction, with the registry's
-    grouser_thrust removed): the proposal shrinks the held-out gap (in excess of the noise level, 1) by at least
-    half and states a formula; base-only data (our quadrature and another one): nothing proposed."""
+    """Two hidden effects with no registry entry: slip_sinkage (our model) with its entry removed, and
+    another author's form of lug thrust (Coulomb's lug pressure with wall friction, tests/alt_models.py) with
+    every lug mechanism of the registry removed (grouser_thrust, lug_tip_shear, rim_interface: each of them
+    can stand in for extra lug thrust). The proposal shrinks the held-out gap (its excess over the noise
+    level, 1) by at least half and states a formula; base-only data (our quadrature and another): nothing
+    proposed, no rival hypotheses."""
     wheels = [("smooth", 0.1, 0.06, 0, 0.0), ("g12", 0.1, 0.06, 12, 0.008)]
     sm = [("smooth", make_wheel(0.1, 0.06)), ("g12", make_wheel(0.1, 0.06, 12, 0.008))]
     sets = [synthetic.make_dataset(load_soil("lete_sand"), sm, LOADS, SLIPS, trials=2, seed=31,
@@ -27,7 +29,7 @@ def test_proposals_close_gaps_the_registry_cannot_and_base_only_proposes_nothing
                                coulomb_lugs=True),
             synthetic.make_dataset(load_soil("hit_lss1"), sm, LOADS, SLIPS, trials=2, seed=33),
             alt_models.dataset(load_soil("dry_sand"), wheels, LOADS, SLIPS, 2, 34, synthetic.DEFAULT_NOISE)]
-    removed = ("slip_sinkage", "grouser_thrust")
+    removed = ("slip_sinkage", "grouser_thrust", "lug_tip_shear", "rim_interface")
     res = discover_many(sets, load_soil("dry_sand"), settings=DiscoverySettings(exclude_effects=removed))
     for r in res[:2]:
         p = r.proposal
