@@ -213,3 +213,25 @@ def test_rim_interface_is_fittable_and_recovered_from_two_wheels():
         lo, hi = (float(t.inverse(v)) for v in rep.intervals[n])
         x = float(t.inverse(float(true.get(n))))
         assert abs(x - 0.5 * (lo + hi)) <= 0.5 * (hi - lo) * 3.0 / Z975, (n, float(true.get(n)), rep.intervals[n])
+
+
+def test_skid_wedge_is_fittable_and_recovered_from_skid_slips():
+    """``--effects skid_wedge`` makes k_w free (the fit adds it); on a smooth wheel at three skid slips (where
+    the wedge acts, partly mobilised at -0.2, fully at -0.8) and two driving slips (where it does not), under
+    dry sand, k_w and the soil's phi and c are recovered within 3 standard deviations of the fit's own intervals
+    (data made with the effect at a known k_w = 0.8, started from k_w = 2)."""
+    true = load_soil("dry_sand").set(skid_wedge_coefficient=jnp.asarray(0.8))
+    wheels = [("smooth", make_wheel(0.1, 0.06))]
+    ds = synthetic.make_dataset(true, wheels, [30.0, 70.0], [-0.8, -0.5, -0.2, 0.2, 0.5], trials=2, seed=4,
+                                spec=ModelSpec(effects=("skid_wedge",)))
+    init = true.set(friction_angle_deg=jnp.asarray(33.0), cohesion=jnp.asarray(600.0),
+                    skid_wedge_coefficient=jnp.asarray(2.0))
+    rep = fit_dataset(ds, init, free=["friction_angle_deg", "cohesion"], effects=("skid_wedge",),
+                      settings=FitSettings(starts=2, adam_max_chunks=4))
+    assert set(rep.free) == {"friction_angle_deg", "cohesion", "skid_wedge_coefficient"}
+    for n in rep.free:
+        t = transform_for(n)
+        assert rep.intervals[n][0] is not None, (n, rep.params[n], rep.notes)
+        lo, hi = (float(t.inverse(v)) for v in rep.intervals[n])
+        x = float(t.inverse(float(true.get(n))))
+        assert abs(x - 0.5 * (lo + hi)) <= 0.5 * (hi - lo) * 3.0 / Z975, (n, float(true.get(n)), rep.intervals[n])
