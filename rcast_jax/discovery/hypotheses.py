@@ -14,13 +14,14 @@
   ``FITS_GAP`` noise units fits the data as well: all of them are reported.
 * **Next measurement**: for two or more such hypotheses, every point of a stated feasible set (the data's
   wheels x loads x slips) is predicted by each fitted hypothesis with its parameter uncertainty (delta method:
-  var y = J Cov J^T, Cov the Laplace covariance of the fit); the predicted disagreement of hypotheses a and b
-  at a point is max over quantities of |y_a - y_b| / sqrt(sigma^2 / T + var_a + var_b), sigma the noise of one
-  trial and T the planned repeats. A measurement is one wheel and load with the ``next_levels`` slip levels
-  that separate best (scored by the mean over them: several levels, so that cross-validation holding out one
-  still sees the new condition); the suggested one has the highest score (Cov with a weak prior, sd ``PRIOR_U`` in u, so that a parameter the data
-  do not inform carries a wide spread, not none). The suggested measurement is the point whose smallest disagreement over
-  all pairs is largest on average.
+  var y = J Cov J^T, Cov the Laplace covariance of the fit with a weak prior of sd ``PRIOR_U`` in u, so that a
+  parameter the data do not inform carries a wide spread, not none). The predicted disagreement of hypotheses
+  a and b at a point is max over quantities of |y_a - y_b| / sqrt(sigma^2 / T + var_a + var_b), sigma the noise
+  of one trial and T the planned repeats; a point scores the smallest disagreement of the best-scoring
+  hypothesis with any rival (a measurement that separates the leader from every rival refutes it or confirms
+  it; rivals that agree with each other need not be told apart). A measurement is one wheel and load with its
+  ``next_levels`` best slip levels, scored by their mean (several levels, so that cross-validation holding
+  one out still sees the new condition); the suggested one scores highest.
 """
 from __future__ import annotations
 
@@ -220,10 +221,13 @@ def next_measurement(r, hyps, problem, soil_init, fixed, settings, run_chunks) -
         sds.append(np.sqrt(np.maximum(np.concatenate(vs), 0.0)))
     preds, sds = np.stack(preds), np.stack(sds)  # (H, M, 3)
     ok = np.all(np.isfinite(preds), axis=(0, 2)) & np.all(np.isfinite(sds), axis=(0, 2))
-    pairs = list(itertools.combinations(range(len(hyps)), 2))
+    # the pairs that matter: the best-scoring hypothesis (hyps[0]) against each rival -- a measurement that
+    # separates the leader from every rival either refutes it or leaves it alone (rivals that agree with each
+    # other need not be told apart)
+    pairs = [(0, b) for b in range(1, len(hyps))]
     d = np.stack([np.max(np.abs(preds[a] - preds[b]) / np.sqrt(scale ** 2 / T + sds[a] ** 2 + sds[b] ** 2), axis=1)
                   for a, b in pairs])  # (pairs, M)
-    score = np.where(ok, d.min(axis=0), -np.inf)  # per point: the worst-separated pair
+    score = np.where(ok, d.min(axis=0), -np.inf)  # per point: the rival closest to the leader
     wheel_ids = np.asarray(r.ds.wheel_id).astype(str)
     names = [" + ".join(h["effects"]) or "base model" for h in hyps]
     k = max(int(settings.next_levels), 1)
