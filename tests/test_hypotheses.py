@@ -56,7 +56,7 @@ def test_the_suggested_measurement_separates_two_explanations():
                                    spec=spec)
     st = DiscoverySettings(next_loads=(20.0, 30.0, 60.0, 90.0), next_slips=(-0.6, -0.3, 0.1, 0.3, 0.5, 0.7, 0.9))
     r1, = discover_many([first], load_soil("dry_sand"), settings=st)
-    amb = [h for h in r1.hypotheses if h["fits_as_well"]]
+    amb = [h for h in r1.hypotheses if h["fits_as_well"] and not h["redundant_with"]]
     assert len(amb) >= 2, [(h["effects"], h["gap"], h["p_worse_than_best"]) for h in r1.hypotheses]
     assert ["bulldozing", "slip_sinkage"] in [sorted(h["effects"]) for h in amb]
     nm = r1.next_measurement

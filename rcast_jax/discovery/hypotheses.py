@@ -11,7 +11,9 @@
   least ``min_gain`` on its own), and the proposal are refitted
   and scored on the same held-out folds. Every hypothesis that is not significantly worse than the best one
   (one-sided paired t test over the held-out levels, p >= ``p_value``) and leaves a held-out gap of at most
-  ``FITS_GAP`` noise units fits the data as well: all of them are reported.
+  ``FITS_GAP`` noise units fits the data as well: all of them are reported; one that only adds effects to a
+  simpler one that fits as well, without a significant held-out gain over it, is marked redundant (not a
+  rival). Models a registry round already fitted are reused, not refitted.
 * **Next measurement**: for two or more such hypotheses, every point of a stated feasible set (the data's
   wheels x loads x slips) is predicted by each fitted hypothesis with its parameter uncertainty (delta method:
   var y = J Cov J^T, Cov the Laplace covariance of the fit with a weak prior of sd ``PRIOR_U`` in u, so that a
@@ -107,6 +109,15 @@ def rivals(runs, evaluate, problem, soil_init, fixed, settings, log, run_chunks)
         if named == list(base) and prop is None:
             continue  # nothing was named or proposed: the base model is the only hypothesis
         have = {_key(named, base): ("named effects", r.named)}
+        # models the registry rounds already fitted (round k: the effects accepted before it + one candidate)
+        known = {}
+        for (st, k), rnd in r.round_evals.items():
+            if st != "registry":
+                continue
+            prior = [e for s_, kk, e in r.accepted_rounds if s_ == "registry" and kk < k]
+            for c, (cand, ev_c) in rnd.items():
+                if np.isfinite(cand.cv_score):
+                    known[_key(list(base) + prior + [c], base)] = ev_c
         if prop is not None:
             have[_key(named + prop["terms"], base)] = ("proposal", prop["_eval"])
         want = []
@@ -129,16 +140,19 @@ def rivals(runs, evaluate, problem, soil_init, fixed, settings, log, run_chunks)
         queued = set(have)
         for act in want:
             key = _key(act, base)
-            if key not in queued:
-                queued.add(key)
+            if key in queued:
+                continue
+            queued.add(key)
+            if key in known:  # fitted in a registry round already: no refit
+                have[key] = (_kind(key), known[key])
+            else:
                 jobs.append((r, list(base) + list(key), r.named["u"]))
                 owners.append((r, key))
         r.hypotheses = [{"effects": list(k), "kind": kind, "_eval": ev} for k, (kind, ev) in have.items()]
     if jobs:
         log(f"rival hypotheses: {len(jobs)} models x folds in one batch")
         for (r, key), ev in zip(owners, evaluate(jobs, iters=settings.polish_iters)):
-            kind = "pair" if len(key) == 2 and not any(k.startswith("t_") for k in key) else "alternative"
-            r.hypotheses.append({"effects": list(key), "kind": kind, "_eval": ev})
+            r.hypotheses.append({"effects": list(key), "kind": _kind(key), "_eval": ev})
     for r in runs:
         if not r.hypotheses:
             continue
@@ -154,9 +168,28 @@ def rivals(runs, evaluate, problem, soil_init, fixed, settings, log, run_chunks)
                      fits_as_well=bool(np.isfinite(gap) and gap <= FITS_GAP and (h is best or p >= settings.p_value)),
                      parameters=int(ev["mask"].sum()))
         r.hypotheses.sort(key=lambda h: h["_eval"]["cv"])
-        amb = [h for h in r.hypotheses if h["fits_as_well"]]
+        # parsimony: a hypothesis that only adds effects to a simpler one that fits as well, without a significant
+        # held-out gain over it, is not a rival explanation (it is the simpler one plus something idle)
+        for h in r.hypotheses:
+            h["redundant_with"] = None
+            if not h["fits_as_well"]:
+                continue
+            for g in r.hypotheses:
+                if g is h or not g["fits_as_well"] or not set(g["effects"]) < set(h["effects"]):
+                    continue
+                _, p_better = stats.paired_one_sided(g["_eval"]["cv_per_level"] - h["_eval"]["cv_per_level"])
+                if p_better >= settings.p_value:
+                    h["redundant_with"] = list(g["effects"])
+                    break
+        amb = [h for h in r.hypotheses if h["fits_as_well"] and h["redundant_with"] is None]
         if len(amb) >= 2:
             r.next_measurement = next_measurement(r, amb, problem, soil_init, fixed, settings, run_chunks)
+
+
+def _kind(key) -> str:
+    if any(k.startswith("t_") for k in key):
+        return "alternative"
+    return "pair" if len(key) == 2 else "alternative"
 
 
 def feasible_set(r, settings):

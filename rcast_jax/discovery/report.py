@@ -153,7 +153,9 @@ def _hypothesis_blocks(res: DiscoveryResult, out: Path, meta) -> list:
                    ("table", (["effects / terms", "kind", "held-out gap", "p (worse than best)", "parameters",
                                "fits as well"],
                               [[" + ".join(h["effects"]) or "base", h["kind"], h["gap"], h["p_worse_than_best"],
-                                h["parameters"], "yes" if h["fits_as_well"] else "no"] for h in res.hypotheses]))]
+                                h["parameters"], ("redundant: adds to " + (" + ".join(h["redundant_with"]) or "base")
+                                                  + " without a significant gain") if h.get("redundant_with") else
+                                ("yes" if h["fits_as_well"] else "no")] for h in res.hypotheses]))]
     nm = res.next_measurement
     if nm and nm.get("suggested"):
         fs = nm["feasible_set"]

@@ -679,7 +679,7 @@ def verdict(selected: list, gap_after: float, worst: list, candidates: list, pro
                 f"{proposal['gap_after']:.2f} noise units"
                 + (f"; most like {like['effect']} (residual-signature correlation {like['correlation']:+.2f})"
                    if like else ""))
-    amb = [h for h in (hypotheses or []) if h.get("fits_as_well")]
+    amb = [h for h in (hypotheses or []) if h.get("fits_as_well") and not h.get("redundant_with")]
     if len(amb) >= 2:
         out += (". These fit the held-out data equally well: " + "; ".join(
             f"{' + '.join(h['effects']) or 'base model'} (gap {h['gap']:.2f})" for h in amb))
