@@ -69,3 +69,16 @@ def test_the_suggested_measurement_separates_two_explanations():
     assert sorted(r2.selected_effects) == ["bulldozing", "slip_sinkage"], (r2.verdict, r2.hypotheses)
     best = min(r2.hypotheses, key=lambda h: h["gap"])
     assert sorted(best["effects"]) == ["bulldozing", "slip_sinkage"], r2.hypotheses
+
+
+def test_next_measurement_options_are_checked():
+    """--next-loads / --next-slips: comma-separated numbers inside their ranges, else an error naming the option."""
+    from rcast_jax.cli.discover import _numbers
+    from rcast_jax.core.errors import ConfigError
+    assert _numbers("20, 40", "--next-loads", 0.0, None) == (20.0, 40.0)
+    assert _numbers("-0.5,0.9", "--next-slips", -1.0, 1.0) == (-0.5, 0.9)
+    assert _numbers(None, "--next-slips", -1.0, 1.0) is None
+    for text, opt, lo, hi in (("20,x", "--next-loads", 0.0, None), ("0,10", "--next-loads", 0.0, None),
+                              ("1.5", "--next-slips", -1.0, 1.0)):
+        with pytest.raises(ConfigError, match=opt):
+            _numbers(text, opt, lo, hi)
