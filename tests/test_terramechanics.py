@@ -236,6 +236,17 @@ def test_slip_sinkage_is_the_base_model_with_the_documented_exponent(s):
     assert float(f.torque) == pytest.approx(tq, abs=QUAD_REL * abs(fz) * r)
 
 
+def ref_blade_resistance(soil, b, h):
+    """R_b = b D1 (c h + D2 rho g h^2 / 2), D1 = cot X + tan(X + phi), D2 = cot X + cot^2 X / cot phi,
+    X = pi/4 - phi/2 (Ishigami 2007 after Hegedus), evaluated here (bulldozing and skid_wedge)."""
+    phi = math.radians(float(soil.friction_angle_deg))
+    x = math.pi / 4 - phi / 2
+    d1 = 1 / math.tan(x) + math.tan(x + phi)
+    d2 = 1 / math.tan(x) + (1 / math.tan(x)) ** 2 / (1 / math.tan(phi))
+    rho_g = float(soil.density) * float(soil.gravity)
+    return b * d1 * (float(soil.cohesion) * h + d2 * rho_g * h * h / 2)
+
+
 @pytest.mark.parametrize("name,h,k_b", [("dry_sand", 0.02, 1.0), ("clay", 0.035, 0.6)])
 def test_bulldozing_is_the_documented_resistance(name, h, k_b):
     """R_b = k_b b D1 (c h + D2 rho g h^2 / 2), D1 = cot X + tan(X + phi), D2 = cot X + cot^2 X / cot phi,
@@ -246,12 +257,7 @@ def test_bulldozing_is_the_documented_resistance(name, h, k_b):
     wheel = make_wheel(r, b)
     on = forces_at_slip(soil, wheel, h, s, spec=ModelSpec(effects=("bulldozing",)))
     off = forces_at_slip(soil, wheel, h, s)
-    phi = math.radians(float(soil.friction_angle_deg))
-    x = math.pi / 4 - phi / 2
-    d1 = 1 / math.tan(x) + math.tan(x + phi)
-    d2 = 1 / math.tan(x) + (1 / math.tan(x)) ** 2 / (1 / math.tan(phi))
-    rho_g = float(soil.density) * float(soil.gravity)
-    rb = k_b * b * d1 * (float(soil.cohesion) * h + d2 * rho_g * h * h / 2)
+    rb = k_b * ref_blade_resistance(soil, b, h)
     assert rb > 0.1
     assert float(off.drawbar_pull) - float(on.drawbar_pull) == pytest.approx(rb, rel=1e-10)
     assert float(on.vertical_force) == pytest.approx(float(off.vertical_force), rel=1e-12)
@@ -263,11 +269,7 @@ def ref_skid_wedge(soil, r, b, h, s, c3, k_w):
     j_e = r [(theta_f - theta_r) - kappa (sin theta_f - sin theta_r)], theta_f = acos(1 - h/r), theta_r = -c3
     theta_f, kappa = 1 - s (driving) or 1 / max(1 + s, 0.01) (skid); R_b = b D1 (c h + D2 rho g h^2 / 2) with
     D1 = cot X + tan(X + phi), D2 = cot X + cot^2 X / cot phi, X = pi/4 - phi/2. Returns (R_w, m_w)."""
-    phi = math.radians(float(soil.friction_angle_deg))
-    x = math.pi / 4 - phi / 2
-    d1 = 1 / math.tan(x) + math.tan(x + phi)
-    d2 = 1 / math.tan(x) + (1 / math.tan(x)) ** 2 / (1 / math.tan(phi))
-    rb = b * d1 * (float(soil.cohesion) * h + d2 * float(soil.density) * float(soil.gravity) * h * h / 2)
+    rb = ref_blade_resistance(soil, b, h)
     tf = math.acos(1 - h / r)
     tr = -c3 * tf
     kap = (1 - s) if s >= 0 else 1 / max(1 + s, 1e-2)
