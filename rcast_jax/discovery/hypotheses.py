@@ -68,7 +68,7 @@ def resemblance(r, ev) -> list:
     return out
 
 
-def proposal_summary(r, problem, settings) -> dict:
+def proposal_summary(r) -> dict:
     """The accepted correction terms of the proposal stage as one hypothesis (or what was tried)."""
     accepted = [(k, name) for st, k, name in r.accepted_rounds if st == "proposal"]
     tried = [c for c in r.candidates if c.stage == "proposal"]
@@ -218,19 +218,17 @@ def next_measurement(r, hyps, problem, soil_init, fixed, settings, run_chunks) -
     scale = np.asarray(r.data.scale)
     T = max(int(settings.next_trials), 1)
     blocks = [grid[i:i + R] for i in range(0, len(grid), R)]
-    items = []
-    for h in hyps:
-        for blk in blocks:
-            idx = np.array([w for w, _, _ in blk] + [blk[-1][0]] * (R - len(blk)))
-            take = lambda x: jnp.asarray(np.asarray(x)[idx])  # noqa: E731
-            m = len(blk)
-            load = np.array([ld for _, ld, _ in blk] + [blk[-1][1]] * (R - m))
-            slip = np.array([sl for _, _, sl in blk] + [blk[-1][2]] * (R - m))
-            fd = r.data.replace(radius=take(r.data.radius), width=take(r.data.width),
-                                grouser_count=take(r.data.grouser_count), grouser_height=take(r.data.grouser_height),
-                                load=jnp.asarray(load), slip=jnp.asarray(slip), meas=jnp.zeros((R, 3)),
-                                mask=jnp.ones((R, 3)), row_mask=jnp.ones(R))
-            items.append((fd, h["_eval"]["u"], h["_eval"]["mask"]))
+    block_data = []  # the grid in blocks of the batch's R rows (the last padded with its last point)
+    for blk in blocks:
+        pts = blk + [blk[-1]] * (R - len(blk))
+        idx = np.array([w for w, _, _ in pts])
+        take = lambda x: jnp.asarray(np.asarray(x)[idx])  # noqa: E731
+        block_data.append(r.data.replace(
+            radius=take(r.data.radius), width=take(r.data.width), grouser_count=take(r.data.grouser_count),
+            grouser_height=take(r.data.grouser_height), load=jnp.asarray([ld for _, ld, _ in pts]),
+            slip=jnp.asarray([sl for _, _, sl in pts]), meas=jnp.zeros((R, 3)), mask=jnp.ones((R, 3)),
+            row_mask=jnp.ones(R)))
+    items = [(fd, h["_eval"]["u"], h["_eval"]["mask"]) for h in hyps for fd in block_data]
     out = run_chunks(problem, 0, soil_init, items, fixed, jacobians=True)
     y_all, jac_all = out[5], out[6]
     preds, sds = [], []

@@ -85,7 +85,7 @@ class DiscoverySettings:
     next_slips: tuple | None = None
     next_trials: int = 3           # repeats planned at each slip level of the suggested measurement
     next_levels: int = 3           # slip levels of the suggested measurement (one wheel, one load)
-    fit: engine.FitSettings = engine.FitSettings(starts=4, adam_max_chunks=4)
+    fit: engine.FitSettings = engine.FitSettings(starts=4)  # base fit: starts (at least 4), spread, seed
 
 
 def _all_effect_params():
@@ -450,8 +450,9 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
     log(f"numerics checked ({time.time() - t0:.1f} s)")
 
     def fold_masks(r: _Run):
+        """Row masks of the folds' training rows (padded to the batch's rows)."""
         rm = np.asarray(r.data.row_mask)
-        out = [rm]
+        out = []
         for f in r.folds:
             m = np.zeros_like(rm)
             m[: len(f)] = f
@@ -460,7 +461,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
 
     def evaluate(jobs, iters=None):
         """jobs: list of (run, active set, start u). Returns one evaluation dict per job."""
-        items, spans = [], []
+        fulls, masks = [], []
         for r, act, u_start in jobs:
             m = mask_for(act)
             u0m = np.array(u_start, dtype=float).copy()
@@ -473,46 +474,39 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                     # a base parameter stuck on a range limit (the map is flat there, no gradient): restart it
                     # from the initial soil so that the refit can leave the limit if the data allow
                     u0m[i] = t.inverse(float(soil_init.get(n)))
-            fm = fold_masks(r)
-            spans.append((len(items), len(fm)))
-            items += [(r.data.replace(row_mask=jnp.asarray(f)), u0m, m) for f in fm]
+            fulls.append((r.data, u0m, m))  # all rows: row_mask of the data itself (padding rows 0)
+            masks.append(m)
         # two passes: every model on all its training rows first, then its folds warm-started from that optimum
         # (a fold drops a sixth of the levels: its optimum is a few LM steps away, not a whole refit)
-        full = [i0 for i0, _ in spans]
-        n_it = iters or settings.lm_iters
-        u1, chi1, fis1, done1, r1, y1 = _run_chunks(problem, n_it, soil_init, [items[i] for i in full], fixed)
-        fold_items = [(items[i0 + fi][0], u1[j], items[i0][2]) for j, (i0, k) in enumerate(spans) for fi in range(1, k)]
-        r_all = np.zeros((len(items),) + r1.shape[1:])
-        if fold_items:
-            r_all[[i for i0, k in spans for i in range(i0 + 1, i0 + k)]] = \
-                _run_chunks(problem, settings.lm_iters, soil_init, fold_items, fixed)[4]
-        u, chi2, fisher, done, y_all = {}, {}, {}, {}, {}
-        for j, i0 in enumerate(full):
-            u[i0], chi2[i0], fisher[i0], done[i0], y_all[i0] = u1[j], chi1[j], fis1[j], done1[j], y1[j]
-            r_all[i0] = r1[j]
+        u, chi2, fisher, done, r_full, y_all = _run_chunks(problem, iters or settings.lm_iters, soil_init, fulls,
+                                                           fixed)
+        fold_items = [(r.data.replace(row_mask=jnp.asarray(f)), u[j], masks[j])
+                      for j, (r, _, _) in enumerate(jobs) for f in fold_masks(r)]
+        r_folds = _run_chunks(problem, settings.lm_iters, soil_init, fold_items, fixed)[4] if fold_items else []
         out = []
-        for (r, act, _), (i0, k) in zip(jobs, spans):
+        f0 = 0  # the first fold of job j in r_folds
+        for j, (r, act, _) in enumerate(jobs):
             n = len(r.ds)
             meas_mask = np.asarray(r.data.mask)[:n].astype(bool)
             held_levels, held_sq, by_q = [], [], [[], [], []]
-            for fi in range(1, k):
-                held = np.zeros(n, bool)
-                held[:] = ~r.folds[fi - 1]
-                rr = np.where(meas_mask, r_all[i0 + fi][:n], np.nan)
+            for fi, train in enumerate(r.folds):
+                held = ~train
+                rr = np.where(meas_mask, r_folds[f0 + fi][:n], np.nan)
                 for li in np.unique(r.levels.index[held]):
                     sel = r.levels.index == li
                     held_levels.append(li)
                     held_sq.append(np.nanmean(rr[sel] ** 2))
                 for qi in range(3):
                     by_q[qi].extend(rr[held & meas_mask[:, qi], qi] ** 2)
+            f0 += len(r.folds)
             order = np.argsort(held_levels)
             per_level = np.asarray(held_sq)[order]
-            out.append({"active": act, "u": np.asarray(u[i0]), "chi2": float(chi2[i0]),
-                        "fisher": np.asarray(fisher[i0]), "mask": np.asarray(items[i0][2]),
-                        "converged": bool(done[i0]), "cv_per_level": per_level, "cv": float(np.mean(per_level)),
+            out.append({"active": act, "u": np.asarray(u[j]), "chi2": float(chi2[j]),
+                        "fisher": np.asarray(fisher[j]), "mask": np.asarray(masks[j]),
+                        "converged": bool(done[j]), "cv_per_level": per_level, "cv": float(np.mean(per_level)),
                         "cv_rms_by_quantity": {q: float(np.sqrt(np.mean(v))) if v else float("nan")
                                                for q, v in zip(QUANTITIES, by_q)},
-                        "residuals": r_all[i0][:n], "y": y_all[i0][:n]})
+                        "residuals": r_full[j][:n], "y": y_all[j][:n]})
         return out
 
     for r, ev in zip(runs, evaluate([(r, r.active, u) for r, u in zip(runs, start_u)], iters=settings.polish_iters)):
@@ -581,7 +575,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
         if need:
             stepwise(need, list(terms_lib.term_names()), "proposal", settings.max_terms)
         for r in need:
-            r.proposal = hyp.proposal_summary(r, problem, settings)
+            r.proposal = hyp.proposal_summary(r)
             r.active, r.current = list(r.named_active), r.named  # the named model stays the result
     # g. rival hypotheses that fit the held-out data as well, and the measurement that separates them
     if settings.hypotheses:
