@@ -215,19 +215,27 @@ def next_measurement(r, hyps, problem, soil_init, fixed, settings, run_chunks) -
     n = len(r.ds)
     grid = [(w, ld, sl) for w in rows for ld in loads for sl in slips]
     R = int(r.data.radius.shape[0])
+    # the grid in blocks of the batch's shapes, so that the fits' compiled program evaluates it: B points a
+    # block, B = the number of model evaluations of a fit (U distinct conditions, or R rows); rows past the
+    # block's points repeat its last point
+    B = R if r.data.unique is None else int(r.data.unique.shape[0])
     scale = np.asarray(r.data.scale)
     T = max(int(settings.next_trials), 1)
-    blocks = [grid[i:i + R] for i in range(0, len(grid), R)]
-    block_data = []  # the grid in blocks of the batch's R rows (the last padded with its last point)
+    blocks = [grid[i:i + B] for i in range(0, len(grid), B)]
+    block_data = []
     for blk in blocks:
         pts = blk + [blk[-1]] * (R - len(blk))
         idx = np.array([w for w, _, _ in pts])
         take = lambda x: jnp.asarray(np.asarray(x)[idx])  # noqa: E731
-        block_data.append(r.data.replace(
+        fd = r.data.replace(
             radius=take(r.data.radius), width=take(r.data.width), grouser_count=take(r.data.grouser_count),
             grouser_height=take(r.data.grouser_height), load=jnp.asarray([ld for _, ld, _ in pts]),
             slip=jnp.asarray([sl for _, _, sl in pts]), meas=jnp.zeros((R, 3)), mask=jnp.ones((R, 3)),
-            row_mask=jnp.ones(R)))
+            row_mask=jnp.ones(R))
+        if r.data.unique is not None:
+            fd = fd.replace(unique=jnp.arange(B, dtype=jnp.int32),
+                            inverse=jnp.minimum(jnp.arange(R, dtype=jnp.int32), B - 1))
+        block_data.append(fd)
     items = [(fd, h["_eval"]["u"], h["_eval"]["mask"]) for h in hyps for fd in block_data]
     out = run_chunks(problem, 0, soil_init, items, fixed, jacobians=True)
     y_all, jac_all = out[5], out[6]

@@ -398,7 +398,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                   grouser_count=None, progress=None, log=None) -> list[DiscoveryResult]:
     """Discovery on several data sets at once: every fit of an iteration (data set x model x fold) is one
     batched, compiled call; each data set keeps its own accepted effects."""
-    from rcast_jax.fitting.data import pad
+    from rcast_jax.fitting.data import distinct, n_distinct, pad
 
     t0 = time.time()
     log = log or (lambda *_: None)
@@ -415,10 +415,12 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
 
     prepared = [prepare(ds, grouser_count) for ds in datasets]
     rows = max(fd.radius.shape[0] for fd, _, _ in prepared)
+    padded = [pad(fd, rows) for fd, _, _ in prepared]
+    n_cond = max(n_distinct(fd) for fd in padded)  # repeated trials share one model evaluation
     runs = []
-    for ds, (fd, lv, notes) in zip(datasets, prepared):
+    for ds, fd, (_, lv, notes) in zip(datasets, padded, prepared):
         folds = _folds(ds, lv, settings.cv_by, settings.max_folds)
-        runs.append(_Run(ds=ds, data=pad(fd, rows), levels=lv, folds=folds, notes=list(notes),
+        runs.append(_Run(ds=ds, data=distinct(fd, n_cond), levels=lv, folds=folds, notes=list(notes),
                          active=list(base_effects), base_effects=base_effects))
 
     # b. base fits: multi-start Levenberg-Marquardt (starts spread around the initial soil; the best chi^2 wins),

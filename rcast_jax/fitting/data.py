@@ -33,6 +33,9 @@ class FitData:
       radius, width, grouser_count, grouser_height, load, slip: (R,) conditions per trial (SI).
       meas: (R, 3) measured drawbar pull [N], torque [N m], sinkage [m]; mask: (R, 3) 1 where measured.
       scale: (3,) noise scale per quantity; level: (R,) slip-level index; row_mask: (R,).
+      unique, inverse: optional (U,) and (R,) int: the rows with distinct conditions and, per row, its distinct
+        condition (trials that repeat a condition exactly: the model is evaluated U times, not R times; see
+        :func:`distinct`). None: every row is evaluated.
     """
 
     radius: jnp.ndarray
@@ -46,6 +49,17 @@ class FitData:
     scale: jnp.ndarray
     level: jnp.ndarray
     row_mask: jnp.ndarray
+    unique: jnp.ndarray | None = None
+    inverse: jnp.ndarray | None = None
+
+    def conditions(self):
+        """(radius, width, grouser_count, grouser_height, load, slip) of the rows the model must evaluate."""
+        c = (self.radius, self.width, self.grouser_count, self.grouser_height, self.load, self.slip)
+        return c if self.unique is None else tuple(x[self.unique] for x in c)
+
+    def per_row(self, y):
+        """Model output over :meth:`conditions` -> one entry per row."""
+        return y if self.inverse is None else y[self.inverse]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,6 +152,29 @@ def prepare(ds: WheelDataset, grouser_count: float | None = None) -> tuple[FitDa
                  load=a(ds.vertical_load_N), slip=a(ds.slip), meas=a(np.nan_to_num(meas)), mask=a(mask),
                  scale=a(scale), level=jnp.asarray(levels.index), row_mask=jnp.ones(len(ds)))
     return fd, levels, notes
+
+
+def _conditions(fd: FitData) -> np.ndarray:
+    return np.stack([np.asarray(x) for x in (fd.radius, fd.width, fd.grouser_count, fd.grouser_height, fd.load,
+                                             fd.slip)], axis=1)
+
+
+def n_distinct(fd: FitData) -> int:
+    """How many rows of ``fd`` have distinct conditions (equal bit for bit: repeated trials)."""
+    return len(np.unique(_conditions(fd), axis=0))
+
+
+def distinct(fd: FitData, size: int | None = None) -> FitData:
+    """``fd`` with ``unique`` / ``inverse`` set: rows whose six conditions are equal bit for bit share one
+    model evaluation (exact: the same inputs give the same outputs). ``size`` pads ``unique`` (with its first
+    entry) so that data sets with different numbers of distinct conditions stack into one batch."""
+    _, first, inverse = np.unique(_conditions(fd), axis=0, return_index=True, return_inverse=True)
+    size = len(first) if size is None else size
+    if size < len(first):
+        raise ValueError(f"{len(first)} distinct conditions do not fit in {size}")
+    unique = np.concatenate([first, np.full(size - len(first), first[0])])
+    return fd.replace(unique=jnp.asarray(unique, dtype=jnp.int32),
+                      inverse=jnp.asarray(inverse.reshape(-1), dtype=jnp.int32))
 
 
 def pad(fd: FitData, rows: int) -> FitData:

@@ -32,7 +32,7 @@ class SteadyModel:
                              self.spec)
             return jnp.stack([f.drawbar_pull, f.torque, f.sinkage])
 
-        return jax.vmap(row)(data.radius, data.width, data.grouser_count, data.grouser_height, data.load, data.slip)
+        return data.per_row(jax.vmap(row)(*data.conditions()))
 
 
 @dataclasses.dataclass(frozen=True)
