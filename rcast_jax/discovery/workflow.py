@@ -118,8 +118,7 @@ def _physical(problem: _Problem, u, mask, fixed):
     return {n: jnp.where(mask[i] > 0, phys[n], fixed[i]) for i, n in enumerate(problem.space.names)}
 
 
-def _residuals(problem: _Problem, base, data: FitData, u, mask, fixed):
-    y = problem.model(_physical(problem, u, mask, fixed), data, base)
+def _scaled(y, data: FitData):
     w = data.mask * data.row_mask[:, None]
     return ((y - data.meas) / data.scale[None, :]) * w
 
@@ -140,18 +139,26 @@ def _lm_batch(problem, iters, base, data_b, u0_b, idx_b, valid_b, fixed_b):
         mask = jnp.zeros(p + 1).at[idx].max(valid)[:p]
         u0e = jnp.concatenate([u0, jnp.zeros(1)])
         full = lambda v: u0e.at[idx].set(v)[:p]  # noqa: E731
-        res = lambda v: _residuals(problem, base, data, full(v), mask, fixed).reshape(-1)  # noqa: E731
-        lm = engine.levenberg_marquardt(res, u0e[idx], iters, free_mask=valid)
+        def res(v):  # residuals on the training rows, and predictions on every row (held-out rows too)
+            y = problem.model(_physical(problem, full(v), mask, fixed), data, base)
+            return _scaled(y, data).reshape(-1), y
+
+        lm = engine.levenberg_marquardt(res, u0e[idx], iters, free_mask=valid, has_aux=True)
         u = full(lm.u)
         fisher = jnp.zeros((p + 1, p + 1)).at[idx[:, None], idx[None, :]].set(lm.jacobian.T @ lm.jacobian)
-        y = problem.model(_physical(problem, u, mask, fixed), data, base)
-        return u, lm.loss, lm.converged, fisher[:p, :p], jnp.sum(lm.residuals ** 2), y, lm.jacobian
-    return jax.vmap(one)(data_b, u0_b, idx_b, valid_b, fixed_b)
+        return u, lm.loss, lm.converged, fisher[:p, :p], jnp.sum(lm.residuals ** 2), lm.aux, lm.jacobian
+
+    args = (data_b, u0_b, idx_b, valid_b, fixed_b)
+    if u0_b.shape[0] == 1:  # one fit a call (the CPU default): no vmap of the LM while loop, whose batching
+        #                     rule re-traces the model's jaxpr (seconds of tracing, and a larger program)
+        out = one(*jax.tree_util.tree_map(lambda x: x[0], args))
+        return jax.tree_util.tree_map(lambda x: x[None], out)
+    return jax.vmap(one)(*args)
 
 
-CHUNK_CPU = 8    # fits per compiled call on a CPU: every batch is cut into chunks of this size (one compiled
-#                  shape); small, because the last chunk is padded with copies and a chunk's LM loop runs until its
-#                  slowest fit ends
+CHUNK_CPU = 1    # fits per compiled call on a CPU: one, because a vmapped LM loop runs every lane until the batch's
+#                  slowest fit ends (on two cores lanes are not free: 8 lanes cost ~8 fits) and batching the loop
+#                  costs seconds of tracing; the model still vectorises over the data's rows
 CHUNK_GPU = 128  # on an accelerator a whole round (candidates x folds x data sets) is one call: lanes are cheap
 
 
@@ -429,7 +436,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
     u0 = base_space.from_physical({n: float(soil_init.get(n)) if n in settings.base_free else effect_defaults[n]
                                    for n in base_space.names})
     log(f"fitting the base model to {len(runs)} data set(s)")
-    n_starts = min(max(settings.fit.starts, CHUNK_CPU // len(runs)), CHUNK_CPU)  # fill a CPU chunk: extra starts free
+    n_starts = settings.fit.starts
     starts = np.asarray(engine.start_points(base_space, u0, dataclasses.replace(settings.fit, starts=n_starts)))
     items = []
     for r in runs:

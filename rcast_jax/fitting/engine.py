@@ -90,11 +90,16 @@ def _losses(model, space, base, data, u):
     return jax.vmap(lambda uu: _loss(model, space, base, data, uu))(u)
 
 
-def residuals_and_jacobian(res, u, free_mask=None):
+def residuals_and_jacobian(res, u, free_mask=None, has_aux=False):
     """(r, J) at u in one forward-mode pass (the primal is shared by every tangent direction); columns of
-    held directions (``free_mask`` 0) are zero."""
-    J, r = jax.jacfwd(lambda uu: (lambda v: (v, v))(res(uu)), has_aux=True)(u)
-    return r, (J if free_mask is None else J * free_mask[None, :])
+    held directions (``free_mask`` 0) are zero. With ``has_aux``, ``res`` returns (r, aux): (r, J, aux)."""
+    if has_aux:
+        J, (r, aux) = jax.jacfwd(lambda uu: (lambda v, a: (v, (v, a)))(*res(uu)), has_aux=True)(u)
+    else:
+        J, r = jax.jacfwd(lambda uu: (lambda v: (v, v))(res(uu)), has_aux=True)(u)
+        aux = None
+    J = J if free_mask is None else J * free_mask[None, :]
+    return (r, J, aux) if has_aux else (r, J)
 
 
 class LMResult(NamedTuple):
@@ -104,49 +109,61 @@ class LMResult(NamedTuple):
     iterations: jnp.ndarray
     residuals: jnp.ndarray  # r at u
     jacobian: jnp.ndarray   # J at u (held columns zero)
+    aux: object = None      # what ``res`` returned beside r at u (``has_aux``)
 
 
-def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None) -> LMResult:
+def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None, has_aux: bool = False) -> LMResult:
     """LM with at most ``iters`` iterations (vmappable; ``iters`` may be traced): returns u, the loss, the
     converged flag, the iterations used, and the residuals and Jacobian at u (for the covariance).
 
     ``free_mask`` (p,) of 0/1: directions with 0 are held (identity rows in the normal equations). Each
     iteration costs one forward-mode pass: the residuals and Jacobian at the accepted point are carried,
     so a trial point's (r, J) is computed once and kept if the step is accepted. The loop ends when every
-    fit (under vmap: every lane) has converged, or after ``iters`` iterations.
+    fit (under vmap: every lane) has converged, or after ``iters`` iterations. The model is traced once: the
+    loop's first pass evaluates u0 (a model with many effects takes seconds to trace; a separate evaluation
+    before the loop would double that, and the compiled program). ``has_aux``: ``res`` returns (r, aux),
+    the aux at u is returned too (e.g. predictions on rows the residuals mask out).
     """
     mask = jnp.ones_like(u0) if free_mask is None else free_mask
+    r_shape, aux_shape = jax.eval_shape(res, u0) if has_aux else (jax.eval_shape(res, u0), None)
+    zero = lambda x: jnp.zeros(x.shape, x.dtype)  # noqa: E731
+    zeros = (zero(r_shape), jnp.zeros(r_shape.shape + u0.shape, u0.dtype), jax.tree_util.tree_map(zero, aux_shape))
 
     def cond(carry):
         k, done = carry[0], carry[5]
-        return (k < iters) & ~done
+        return (k <= iters) & ~done
 
     def body(carry):
-        k, u, r, J, lam, done, used = carry
+        k, u, r, J, lam, done, used, aux = carry
+        first = k == 0  # the first pass only evaluates u0
         f = 0.5 * jnp.sum(r ** 2)
         A = J.T @ J
         g = J.T @ r
         A = A + jnp.diag(1.0 - mask)
         step = -jnp.linalg.solve(A + lam * jnp.diag(jnp.diag(A) + 1e-12), g) * mask
+        step = jnp.where(first, 0.0, step)
         u_new = u + step
-        r_new, J_new = residuals_and_jacobian(res, u_new, mask)
+        if has_aux:
+            r_new, J_new, aux_new = residuals_and_jacobian(res, u_new, mask, has_aux=True)
+        else:
+            (r_new, J_new), aux_new = residuals_and_jacobian(res, u_new, mask), None
         f_new = 0.5 * jnp.sum(r_new ** 2)
         better = jnp.isfinite(f_new) & (f_new < f) & jnp.all(jnp.isfinite(J_new))
         small = (jnp.linalg.norm(step) <= 1e-8 * (1.0 + jnp.linalg.norm(u))) | (
             jnp.abs(f - f_new) <= 1e-10 * (1.0 + f))
-        take = better & ~done
-        u = jnp.where(take, u_new, u)
-        r = jnp.where(take, r_new, r)
-        J = jnp.where(take, J_new, J)
-        lam = jnp.where(better, lam * 0.3, lam * 10.0)
-        used = used + jnp.where(done, 0, 1)
-        done = done | (better & small) | (lam > 1e10)
-        return k + 1, u, r, J, lam, done, used
+        take = first | (better & ~done)
+        pick = lambda a, b: jnp.where(take, a, b)  # noqa: E731
+        u, r, J = pick(u_new, u), pick(r_new, r), pick(J_new, J)
+        aux = jax.tree_util.tree_map(pick, aux_new, aux)
+        lam = jnp.where(first, lam, jnp.where(better, lam * 0.3, lam * 10.0))
+        used = used + jnp.where(done | first, 0, 1)
+        done = ~first & (done | (better & small) | (lam > 1e10))
+        return k + 1, u, r, J, lam, done, used, aux
 
-    r0, J0 = residuals_and_jacobian(res, u0, mask)
-    carry = (jnp.asarray(0), u0, r0, J0, jnp.asarray(lam0, dtype=u0.dtype), jnp.asarray(False), jnp.asarray(0))
-    _, u, r, J, lam, done, used = jax.lax.while_loop(cond, body, carry)
-    return LMResult(u, 0.5 * jnp.sum(r ** 2), done, used, r, J)
+    r0, J0, aux0 = zeros
+    carry = (jnp.asarray(0), u0, r0, J0, jnp.asarray(lam0, dtype=u0.dtype), jnp.asarray(False), jnp.asarray(0), aux0)
+    _, u, r, J, lam, done, used, aux = jax.lax.while_loop(cond, body, carry)
+    return LMResult(u, 0.5 * jnp.sum(r ** 2), done, used, r, J, aux)
 
 
 def laplace(r, J, n_obs, p):
