@@ -1,9 +1,12 @@
 """Steady-state evaluation path: sinkage from the vertical load balance Fz(h) = W, then the forces.
 
-The solve is a fixed-count bisection on the monotone Fz(h) over [0, h_max] followed by a few Newton steps
-kept inside the final bracket (static iteration counts: jit- and vmap-friendly); derivatives use implicit
-differentiation, dh/dp = -(dFz/dp)/(dFz/dh), through ``jax.lax.custom_root``, never through the loop
-(reference section 5).
+The solve works in x = log h, where Fz (close to a power of h) is nearly linear: a fixed-count bisection
+of the monotone Fz over [log(h_min), log(h_max)] followed by a few Newton steps kept inside the final
+bracket (static iteration counts: jit- and vmap-friendly); derivatives use implicit differentiation,
+dh/dp = -(dFz/dp)/(dFz/dh), through ``jax.lax.custom_root``, never through the loop (reference section 5).
+Against a 60-bisection + 12-Newton reference in h over random wheels, loads 5-150 N, slips -0.95 ... 0.95,
+three soils and effect sets, 6 + 4 steps gave at most 8e-14 relative error, 5 + 4 gave 7e-9 (16 + 4 steps in
+h, the earlier solver, 3e-14 at ~1.7x the cost).
 """
 from __future__ import annotations
 
@@ -16,8 +19,9 @@ from rcast_jax.core.smath import bisect
 from rcast_jax.terramechanics.forces import ModelSpec, SoilForces, forces_at_slip
 from rcast_jax.terramechanics.params import Soil, Wheel
 
-BISECTION_STEPS = 16  # brackets h to r / 2^16 (~1.5e-6 m for r = 0.1 m) ...
+BISECTION_STEPS = 7   # brackets log h to log(h_max / h_min) / 2^7 = 0.13 (h within +-6 %) ...
 NEWTON_STEPS = 4      # ... from which Newton converges quadratically to float64 resolution
+H_MIN_RATIO = 1e-7    # h_min = 1e-7 r: the solve returns at least this (~1e-8 m; a load that needs less is ~0)
 
 
 def solve_sinkage(soil: Soil, wheel: Wheel, load, slip, tan_beta=0.0, spec: ModelSpec = ModelSpec(),
@@ -30,17 +34,15 @@ def solve_sinkage(soil: Soil, wheel: Wheel, load, slip, tan_beta=0.0, spec: Mode
 
     def solve(f, h0):
         del h0
-        lo = jnp.zeros_like(r)
-        hi = h_max_ratio * r
+        g = lambda x: f(jnp.exp(x))  # noqa: E731
+        lo, hi = bisect(g, jnp.log(H_MIN_RATIO * r), jnp.log(h_max_ratio * r), BISECTION_STEPS)
 
-        lo, hi = bisect(f, lo, hi, BISECTION_STEPS)
-
-        def newton(_, h):
-            val, slope = jax.jvp(f, (h,), (jnp.ones_like(h),))
+        def newton(_, x):
+            val, slope = jax.jvp(g, (x,), (jnp.ones_like(x),))
             step = val / jnp.where(slope > 0.0, slope, 1.0)
-            return jnp.clip(h - step, lo, hi)  # stay in the bracket: Fz is monotone there
+            return jnp.clip(x - step, lo, hi)  # stay in the bracket: Fz is monotone there
 
-        return jax.lax.fori_loop(0, NEWTON_STEPS, newton, 0.5 * (lo + hi))
+        return jnp.exp(jax.lax.fori_loop(0, NEWTON_STEPS, newton, 0.5 * (lo + hi)))
 
     def tangent_solve(g, y):
         return y / g(jnp.ones_like(y))
