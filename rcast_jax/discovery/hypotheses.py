@@ -210,35 +210,50 @@ def feasible_set(r, settings):
     return np.sort(first), loads, slips
 
 
-def next_measurement(r, hyps, problem, soil_init, fixed, settings, run_chunks) -> dict:
-    rows, loads, slips = feasible_set(r, settings)
-    n = len(r.ds)
-    grid = [(w, ld, sl) for w in rows for ld in loads for sl in slips]
+def predict(r, points, models, problem, soil_init, fixed, run_chunks, jacobians=False):
+    """Predictions of ``models`` = [(u, mask)] at ``points`` = [(row of a wheel in r.data, load, slip)], through
+    the fits' own compiled program (no new trace or compile): (H, M, 3) drawbar pull, torque, sinkage and, with
+    ``jacobians``, the residual Jacobians (H, M, 3, K) in slot order (residual = (y - 0) / scale).
+
+    The points go in blocks of the batch's shapes: B points a block, B = the number of model evaluations of a
+    fit (its U distinct conditions, or its R rows); rows past a block's points repeat its last point."""
     R = int(r.data.radius.shape[0])
-    # the grid in blocks of the batch's shapes, so that the fits' compiled program evaluates it: B points a
-    # block, B = the number of model evaluations of a fit (U distinct conditions, or R rows); rows past the
-    # block's points repeat its last point
     B = R if r.data.unique is None else int(r.data.unique.shape[0])
-    scale = np.asarray(r.data.scale)
-    T = max(int(settings.next_trials), 1)
-    blocks = [grid[i:i + B] for i in range(0, len(grid), B)]
+    blocks = [points[i:i + B] for i in range(0, len(points), B)]
     block_data = []
     for blk in blocks:
-        pts = blk + [blk[-1]] * (R - len(blk))
+        pts = list(blk) + [blk[-1]] * (R - len(blk))
         idx = np.array([w for w, _, _ in pts])
         take = lambda x: jnp.asarray(np.asarray(x)[idx])  # noqa: E731
         fd = r.data.replace(
             radius=take(r.data.radius), width=take(r.data.width), grouser_count=take(r.data.grouser_count),
-            grouser_height=take(r.data.grouser_height), load=jnp.asarray([ld for _, ld, _ in pts]),
-            slip=jnp.asarray([sl for _, _, sl in pts]), meas=jnp.zeros((R, 3)), mask=jnp.ones((R, 3)),
+            grouser_height=take(r.data.grouser_height), load=jnp.asarray([float(ld) for _, ld, _ in pts]),
+            slip=jnp.asarray([float(sl) for _, _, sl in pts]), meas=jnp.zeros((R, 3)), mask=jnp.ones((R, 3)),
             row_mask=jnp.ones(R))
         if r.data.unique is not None:
             fd = fd.replace(unique=jnp.arange(B, dtype=jnp.int32),
                             inverse=jnp.minimum(jnp.arange(R, dtype=jnp.int32), B - 1))
         block_data.append(fd)
-    items = [(fd, h["_eval"]["u"], h["_eval"]["mask"]) for h in hyps for fd in block_data]
-    out = run_chunks(problem, 0, soil_init, items, fixed, jacobians=True)
-    y_all, jac_all = out[5], out[6]
+    items = [(fd, u, m) for u, m in models for fd in block_data]
+    out = run_chunks(problem, 0, soil_init, items, fixed, jacobians=jacobians)
+    nb = len(blocks)
+    y = np.stack([np.concatenate([out[5][h * nb + b][: len(blk)] for b, blk in enumerate(blocks)])
+                  for h in range(len(models))])
+    if not jacobians:
+        return y
+    jac = np.stack([np.concatenate([out[6][h * nb + b].reshape(R, 3, -1)[: len(blk)] for b, blk in enumerate(blocks)])
+                    for h in range(len(models))])
+    return y, jac
+
+
+def next_measurement(r, hyps, problem, soil_init, fixed, settings, run_chunks) -> dict:
+    rows, loads, slips = feasible_set(r, settings)
+    n = len(r.ds)
+    grid = [(w, ld, sl) for w in rows for ld in loads for sl in slips]
+    scale = np.asarray(r.data.scale)
+    T = max(int(settings.next_trials), 1)
+    y_hm, jac_hm = predict(r, grid, [(h["_eval"]["u"], h["_eval"]["mask"]) for h in hyps], problem, soil_init,
+                           fixed, run_chunks, jacobians=True)
     preds, sds = [], []
     for hi, h in enumerate(hyps):
         ev = h["_eval"]
@@ -249,15 +264,9 @@ def next_measurement(r, hyps, problem, soil_init, fixed, settings, run_chunks) -
         # skid branch of an effect fitted to driving data only) keeps a wide spread instead of pinv's zero
         info = ev["fisher"][np.ix_(free, free)] / s2 + np.eye(len(free)) / PRIOR_U ** 2
         cov = np.linalg.inv(info)
-        ys, vs = [], []
-        for bi, blk in enumerate(blocks):
-            j = hi * len(blocks) + bi
-            y = y_all[j][: len(blk)]
-            J = jac_all[j].reshape(R, 3, -1)[: len(blk), :, : len(free)] * scale[None, :, None]
-            ys.append(y)
-            vs.append(np.einsum("mqk,kl,mql->mq", J, cov, J))
-        preds.append(np.concatenate(ys))
-        sds.append(np.sqrt(np.maximum(np.concatenate(vs), 0.0)))
+        J = jac_hm[hi][:, :, : len(free)] * scale[None, :, None]
+        preds.append(y_hm[hi])
+        sds.append(np.sqrt(np.maximum(np.einsum("mqk,kl,mql->mq", J, cov, J), 0.0)))
     preds, sds = np.stack(preds), np.stack(sds)  # (H, M, 3)
     ok = np.all(np.isfinite(preds), axis=(0, 2)) & np.all(np.isfinite(sds), axis=(0, 2))
     # the pairs that matter: the best-scoring hypothesis (hyps[0]) against each rival -- a measurement that

@@ -1,27 +1,17 @@
 """discovery.json, report.html (self-contained) and report.md with residual plots and the candidate ranking."""
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
 from rcast_jax.discovery.workflow import QUANTITIES, DiscoveryResult
 from rcast_jax.io import write_json
 from rcast_jax.reports import html as html_lib
 from rcast_jax.reports.figures import _plt, save
-from rcast_jax.terramechanics import ModelSpec, Wheel, steady_state
 from rcast_jax.wheeldata import WheelDataset
 
 LABELS = {"drawbar_pull_N": "drawbar pull", "torque_Nm": "torque", "sinkage_m": "sinkage"}
-
-
-@functools.partial(jax.jit, static_argnames=("spec",))
-def _curve(soil, wheel, load, slips, spec):
-    """Steady-state forces along a slip sweep (one compiled program for every wheel, load and soil)."""
-    return jax.vmap(lambda s: steady_state(soil, wheel, load, s, 0.0, spec))(slips)
 
 
 def _residual_figure(ds: WheelDataset, res: DiscoveryResult, path: Path, meta):
@@ -66,34 +56,19 @@ def _ranking_figure(res: DiscoveryResult, path: Path, meta):
 
 
 def _curves_figure(ds: WheelDataset, res: DiscoveryResult, path: Path, meta):
-    from rcast_jax.fitting.data import slip_levels
-    from rcast_jax.terramechanics import effect_names
-    from rcast_jax.terramechanics.effects import get as get_effect
     plt = _plt()
-    levels = slip_levels(ds)
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    # only the effects that are on in either model (the others are 0 there): a smaller program to compile
-    on = set(res.params_before) | set(res.params_after)
-    spec = ModelSpec(effects=tuple(e for e in effect_names() if any(p.name in on for p in get_effect(e).params)))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for gi, g in enumerate(sorted(set(levels.group_of))):
+    for gi, cv in enumerate(res.curves):  # the workflow's models along slip, per wheel and load group
         c = colors[gi % len(colors)]
-        li = np.flatnonzero(levels.group_of == g)
-        rows = np.flatnonzero(np.isin(levels.index, li))
-        i0 = rows[0]
-        load = float(np.mean(ds.vertical_load_N[rows]))
-        gc = ds.grouser_count[i0]
-        wheel = Wheel(radius=jnp.asarray(ds.radius_m[i0]), width=jnp.asarray(ds.width_m[i0]),
-                      grouser_count=jnp.asarray(0.0 if np.isnan(gc) else gc),
-                      grouser_height=jnp.asarray(np.nan_to_num(ds.grouser_height_m[i0])))
-        slips = jnp.linspace(float(ds.slip[rows].min()), min(float(ds.slip[rows].max()), 0.999), 40)
-        for soil, ls in ((res.soil_before, ":"), (res.soil_after, "-")):
-            f = _curve(soil, wheel, jnp.asarray(load), slips, spec)
-            for ax, y in zip(axes, (f.drawbar_pull, f.torque, f.sinkage * 1e3)):
-                ax.plot(slips, y, ls, color=c)
+        for key, ls in (("before", ":"), ("after", "-")):
+            y = np.asarray(cv[key]) * np.array([1.0, 1.0, 1e3])
+            for qi, ax in enumerate(axes):
+                ax.plot(cv["slip"], y[:, qi], ls, color=c)
+        rows = np.asarray(cv["rows"], dtype=int)
         for ax, q, sc in zip(axes, QUANTITIES, (1, 1, 1e3)):
             ax.plot(ds.slip[rows], getattr(ds, q)[rows] * sc, "o", ms=3, color=c,
-                    label=f"{ds.wheel_id[i0]}, {load:.3g} N")
+                    label=f"{cv['wheel_id']}, {cv['load']:.3g} N")
     for ax, yl in zip(axes, ("drawbar pull [N]", "torque [N m]", "sinkage [mm]")):
         ax.set_xlabel("slip [-]")
         ax.set_ylabel(yl)

@@ -71,6 +71,9 @@ class DiscoverySettings:
     max_folds: int = 6
     lm_iters: int = 25            # warm-started fits converge in a few steps
     polish_iters: int = 60        # the accepted model and the base are converged further
+    lm_ftol: float = 1e-8         # candidate and fold fits stop at a relative loss change below this (~1e-6 noise
+    #                               units^2 on a loss of ~100: far below the held-out differences tested);
+    #                               the base and accepted models are polished to POLISH_FTOL
     p_value: float = 0.05
     min_gain: float = 0.05         # relative held-out improvement at least this
     bic_drop: float = 10.0         # "very strong" evidence (Kass & Raftery 1995)
@@ -124,9 +127,9 @@ def _scaled(y, data: FitData):
 
 
 @functools.partial(jax.jit, static_argnames=("problem",))
-def _lm_batch(problem, iters, base, data_b, u0_b, idx_b, valid_b, fixed_b):
+def _lm_batch(problem, iters, ftol, base, data_b, u0_b, idx_b, valid_b, fixed_b):
     """B warm-started LM fits, each with its own training rows and free parameters; ``iters`` is traced, so
-    the candidate refits and the longer polish share one compiled program.
+    the candidate refits and the longer polish share one compiled program (``ftol`` too).
 
     A fit moves only its free parameters, given as K slots (``idx``: indices into u, padded with the dummy
     index p; ``valid``: 1 for a real slot): the forward-mode Jacobian has K columns instead of one per
@@ -143,7 +146,7 @@ def _lm_batch(problem, iters, base, data_b, u0_b, idx_b, valid_b, fixed_b):
             y = problem.model(_physical(problem, full(v), mask, fixed), data, base)
             return _scaled(y, data).reshape(-1), y
 
-        lm = engine.levenberg_marquardt(res, u0e[idx], iters, free_mask=valid, has_aux=True)
+        lm = engine.levenberg_marquardt(res, u0e[idx], iters, free_mask=valid, has_aux=True, ftol=ftol)
         u = full(lm.u)
         fisher = jnp.zeros((p + 1, p + 1)).at[idx[:, None], idx[None, :]].set(lm.jacobian.T @ lm.jacobian)
         return u, lm.loss, lm.converged, fisher[:p, :p], jnp.sum(lm.residuals ** 2), lm.aux, lm.jacobian
@@ -184,7 +187,10 @@ def _slots(problem, masks) -> int:
     return k
 
 
-def _run_chunks(problem, iters, base, items, fixed, jacobians=False):
+POLISH_FTOL = 1e-10
+
+
+def _run_chunks(problem, iters, base, items, fixed, jacobians=False, ftol=POLISH_FTOL):
     """Run LM fits for ``items`` = [(FitData, u0, mask)] in fixed-size chunks (the last one padded). Returns
     per fit: u, chi^2, Fisher information, converged, standardised residuals and predictions on every row
     (R, 3); with ``jacobians`` also the residual Jacobians (R*3, K) in slot order (the free parameters in index
@@ -205,7 +211,8 @@ def _run_chunks(problem, iters, base, items, fixed, jacobians=False):
             free = np.flatnonzero(np.asarray(it[2]) > 0)
             idx[i, :len(free)], valid[i, :len(free)] = free, 1.0
         fixed_b = jnp.asarray(np.tile(fixed, (size, 1)))
-        u, f, done, fisher, chi2, y, jac = _lm_batch(problem, jnp.asarray(iters), base, data_b, u0_b, jnp.asarray(idx),
+        u, f, done, fisher, chi2, y, jac = _lm_batch(problem, jnp.asarray(iters), jnp.asarray(ftol, dtype=float), base,
+                                                     data_b, u0_b, jnp.asarray(idx),
                                                 jnp.asarray(valid), fixed_b)
         meas, scale, m = (np.asarray(x) for x in (data_b.meas, data_b.scale, data_b.mask))
         r_all = (np.asarray(y) - meas) / scale[:, None, :] * m
@@ -266,6 +273,7 @@ class DiscoveryResult:
     residuals_after: np.ndarray = dataclasses.field(repr=False, default=None)
     soil_before: Soil = dataclasses.field(repr=False, default=None)
     soil_after: Soil = dataclasses.field(repr=False, default=None)
+    curves: list = dataclasses.field(default_factory=list)  # per wheel and load group: the models along slip
 
     def to_json(self) -> dict:
         d = {k: v for k, v in dataclasses.asdict(self).items()
@@ -488,10 +496,11 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
         # two passes: every model on all its training rows first, then its folds warm-started from that optimum
         # (a fold drops a sixth of the levels: its optimum is a few LM steps away, not a whole refit)
         u, chi2, fisher, done, r_full, y_all = _run_chunks(problem, iters or settings.lm_iters, soil_init, fulls,
-                                                           fixed)
+                                                           fixed, ftol=POLISH_FTOL if iters else settings.lm_ftol)
         fold_items = [(r.data.replace(row_mask=jnp.asarray(f)), u[j], masks[j])
                       for j, (r, _, _) in enumerate(jobs) for f in fold_masks(r)]
-        r_folds = _run_chunks(problem, settings.lm_iters, soil_init, fold_items, fixed)[4] if fold_items else []
+        r_folds = (_run_chunks(problem, settings.lm_iters, soil_init, fold_items, fixed, ftol=settings.lm_ftol)[4]
+                   if fold_items else [])
         out = []
         f0 = 0  # the first fold of job j in r_folds
         for j, (r, act, _) in enumerate(jobs):
@@ -593,6 +602,31 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
     return [_result(r, problem, soil_init, fixed, settings, wall) for r in runs]
 
 
+CURVE_POINTS = 40
+
+
+def _curves(r: _Run, problem: _Problem, soil_init: Soil, fixed) -> list:
+    """The models before and after along slip, per (wheel, load group) of the data (for the report), through the
+    fits' own compiled program: [{wheel_id, load, rows (the group's trials), slip, before, after}] with before /
+    after (CURVE_POINTS, 3) drawbar pull [N], torque [N m], sinkage [m]."""
+    lv = r.levels
+    groups, points = [], []
+    for g in sorted(set(lv.group_of)):
+        rows = np.flatnonzero(np.isin(lv.index, np.flatnonzero(lv.group_of == g)))
+        load = float(np.mean(r.ds.vertical_load_N[rows]))
+        slips = np.linspace(float(r.ds.slip[rows].min()), min(float(r.ds.slip[rows].max()), 0.999), CURVE_POINTS)
+        groups.append((str(r.ds.wheel_id[rows[0]]), load, slips, rows))
+        points += [(int(rows[0]), load, s) for s in slips]
+    y = hyp.predict(r, points, [(r.before["u"], r.before["mask"]), (r.current["u"], r.current["mask"])], problem,
+                    soil_init, fixed, _run_chunks)
+    out = []
+    for k, (wid, load, slips, rows) in enumerate(groups):
+        sl = slice(k * CURVE_POINTS, (k + 1) * CURVE_POINTS)
+        out.append({"wheel_id": wid, "load": load, "rows": rows.tolist(), "slip": slips.tolist(),
+                    "before": y[0, sl].tolist(), "after": y[1, sl].tolist()})
+    return out
+
+
 def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: DiscoverySettings, wall) -> DiscoveryResult:
     names = problem.space.names
 
@@ -625,7 +659,8 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
         params_before=params_of(r.before), params_after=params_of(r.current), folds=len(r.folds),
         cv_by=settings.cv_by, wall_time_s=wall, notes=r.notes, residuals_before=r_b, residuals_after=r_a,
         soil_before=terms_lib.without_term_params(soil_init.set(**phys_of(r.before))),
-        soil_after=terms_lib.without_term_params(soil_init.set(**phys_of(r.current))))
+        soil_after=terms_lib.without_term_params(soil_init.set(**phys_of(r.current))),
+        curves=_curves(r, problem, soil_init, fixed))
 
 
 GAP_SAY = hyp.GAP_SAY  # a held-out gap above this many noise units is never left without a statement

@@ -112,7 +112,8 @@ class LMResult(NamedTuple):
     aux: object = None      # what ``res`` returned beside r at u (``has_aux``)
 
 
-def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None, has_aux: bool = False) -> LMResult:
+def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None, has_aux: bool = False,
+                        ftol=1e-10) -> LMResult:
     """LM with at most ``iters`` iterations (vmappable; ``iters`` may be traced): returns u, the loss, the
     converged flag, the iterations used, and the residuals and Jacobian at u (for the covariance).
 
@@ -122,7 +123,8 @@ def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None, has_
     fit (under vmap: every lane) has converged, or after ``iters`` iterations. The model is traced once: the
     loop's first pass evaluates u0 (a model with many effects takes seconds to trace; a separate evaluation
     before the loop would double that, and the compiled program). ``has_aux``: ``res`` returns (r, aux),
-    the aux at u is returned too (e.g. predictions on rows the residuals mask out).
+    the aux at u is returned too (e.g. predictions on rows the residuals mask out). Converged: an accepted
+    step with |step| <= 1e-8 (1 + |u|) or a loss change <= ``ftol`` (1 + loss) (may be traced).
     """
     mask = jnp.ones_like(u0) if free_mask is None else free_mask
     r_shape, aux_shape = jax.eval_shape(res, u0) if has_aux else (jax.eval_shape(res, u0), None)
@@ -150,7 +152,7 @@ def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None, has_
         f_new = 0.5 * jnp.sum(r_new ** 2)
         better = jnp.isfinite(f_new) & (f_new < f) & jnp.all(jnp.isfinite(J_new))
         small = (jnp.linalg.norm(step) <= 1e-8 * (1.0 + jnp.linalg.norm(u))) | (
-            jnp.abs(f - f_new) <= 1e-10 * (1.0 + f))
+            jnp.abs(f - f_new) <= ftol * (1.0 + f))
         take = first | (better & ~done)
         pick = lambda a, b: jnp.where(take, a, b)  # noqa: E731
         u, r, J = pick(u_new, u), pick(r_new, r), pick(J_new, J)
