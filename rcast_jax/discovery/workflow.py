@@ -212,8 +212,7 @@ def _run_chunks(problem, iters, base, items, fixed, jacobians=False, ftol=POLISH
             idx[i, :len(free)], valid[i, :len(free)] = free, 1.0
         fixed_b = jnp.asarray(np.tile(fixed, (size, 1)))
         u, f, done, fisher, chi2, y, jac = _lm_batch(problem, jnp.asarray(iters), jnp.asarray(ftol, dtype=float), base,
-                                                     data_b, u0_b, jnp.asarray(idx),
-                                                jnp.asarray(valid), fixed_b)
+                                                     data_b, u0_b, jnp.asarray(idx), jnp.asarray(valid), fixed_b)
         meas, scale, m = (np.asarray(x) for x in (data_b.meas, data_b.scale, data_b.mask))
         r_all = (np.asarray(y) - meas) / scale[:, None, :] * m
         us.append(np.asarray(u)[:n])
@@ -445,7 +444,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                                    for n in base_space.names})
     log(f"fitting the base model to {len(runs)} data set(s)")
     n_starts = settings.fit.starts
-    starts = np.asarray(engine.start_points(base_space, u0, dataclasses.replace(settings.fit, starts=n_starts)))
+    starts = np.asarray(engine.start_points(base_space, u0, settings.fit))
     items = []
     for r in runs:
         for su in starts:

@@ -23,6 +23,7 @@ from rcast_jax.wheeldata import MEASURED_COLUMNS, WheelDataset
 LOAD_CLUSTER_RATIO = 1.5
 SLIP_GAP = 0.02
 NO_REPEAT_SCALE = 0.05  # fraction of the range used as noise scale without repeated trials
+CONDITION_FIELDS = ("radius", "width", "grouser_count", "grouser_height", "load", "slip")  # what the model reads
 
 
 @pytree_dataclass
@@ -54,7 +55,7 @@ class FitData:
 
     def conditions(self):
         """(radius, width, grouser_count, grouser_height, load, slip) of the rows the model must evaluate."""
-        c = (self.radius, self.width, self.grouser_count, self.grouser_height, self.load, self.slip)
+        c = tuple(getattr(self, k) for k in CONDITION_FIELDS)
         return c if self.unique is None else tuple(x[self.unique] for x in c)
 
     def per_row(self, y):
@@ -155,8 +156,7 @@ def prepare(ds: WheelDataset, grouser_count: float | None = None) -> tuple[FitDa
 
 
 def _conditions(fd: FitData) -> np.ndarray:
-    return np.stack([np.asarray(x) for x in (fd.radius, fd.width, fd.grouser_count, fd.grouser_height, fd.load,
-                                             fd.slip)], axis=1)
+    return np.stack([np.asarray(getattr(fd, k)) for k in CONDITION_FIELDS], axis=1)
 
 
 def n_distinct(fd: FitData) -> int:

@@ -127,7 +127,8 @@ def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None, has_
     step with |step| <= 1e-8 (1 + |u|) or a loss change <= ``ftol`` (1 + loss) (may be traced).
     """
     mask = jnp.ones_like(u0) if free_mask is None else free_mask
-    r_shape, aux_shape = jax.eval_shape(res, u0) if has_aux else (jax.eval_shape(res, u0), None)
+    res_aux = res if has_aux else (lambda uu: (res(uu), None))
+    r_shape, aux_shape = jax.eval_shape(res_aux, u0)
     zero = lambda x: jnp.zeros(x.shape, x.dtype)  # noqa: E731
     zeros = (zero(r_shape), jnp.zeros(r_shape.shape + u0.shape, u0.dtype), jax.tree_util.tree_map(zero, aux_shape))
 
@@ -145,10 +146,7 @@ def levenberg_marquardt(res, u0, iters, lam0: float = 1e-3, free_mask=None, has_
         step = -jnp.linalg.solve(A + lam * jnp.diag(jnp.diag(A) + 1e-12), g) * mask
         step = jnp.where(first, 0.0, step)
         u_new = u + step
-        if has_aux:
-            r_new, J_new, aux_new = residuals_and_jacobian(res, u_new, mask, has_aux=True)
-        else:
-            (r_new, J_new), aux_new = residuals_and_jacobian(res, u_new, mask), None
+        r_new, J_new, aux_new = residuals_and_jacobian(res_aux, u_new, mask, has_aux=True)
         f_new = 0.5 * jnp.sum(r_new ** 2)
         better = jnp.isfinite(f_new) & (f_new < f) & jnp.all(jnp.isfinite(J_new))
         small = (jnp.linalg.norm(step) <= 1e-8 * (1.0 + jnp.linalg.norm(u))) | (
