@@ -409,6 +409,57 @@ def test_rim_interface_lateral_force_uses_the_interface_strength():
                                                     rel=1e-10)
 
 
+def ref_excavation_depth(soil, r, ng, hg, s, k_e):
+    """lug_excavation's documented trench depth, evaluated here: dz = k_e chi_s h_g s/(1 - s) for s > 0 (s capped at
+    0.95), 0 otherwise; chi_s as in rim_interface."""
+    phi = math.radians(float(soil.friction_angle_deg))
+    chi = min(1.0, ng * hg * math.tan(math.pi / 4 + phi / 2) / (2 * math.pi * (r + hg)))
+    sc = min(max(s, 0.0), 0.95)
+    return k_e * chi * hg * sc / (1 - sc)
+
+
+@pytest.mark.parametrize("name,ng,hg,h,s,k_e", [("cmu_sand", 30, 0.005, 0.03, 0.5, 1.0),
+                                                ("dry_sand", 12, 0.008, 0.03, 0.23, 0.6),
+                                                ("lete_sand", 18, 0.01, 0.04, 0.9, 0.4),
+                                                ("dry_sand", 12, 0.008, 0.03, 0.99, 0.3),
+                                                ("clay", 12, 0.008, 0.03, -0.4, 1.0),
+                                                ("lete_sand", 0, 0.0, 0.02, 0.6, 1.0)])
+def test_lug_excavation_matches_independent_quadrature(name, ng, hg, h, s, k_e):
+    """lug_excavation: at sinkage h below the undisturbed surface the stresses act on the soil below the trench,
+    i.e. the independent quadrature at the compaction sinkage h - dz with dz from the documented equation; no
+    trench in skid or for a smooth rim; the reported sinkage stays h."""
+    soil = load_soil(name).set(lug_excavation_efficiency=jnp.asarray(k_e))
+    r, b = 0.1, 0.06
+    wheel = make_wheel(r, b, grouser_count=ng, grouser_height=hg)
+    f = forces_at_slip(soil, wheel, h, s, spec=ModelSpec(effects=("lug_excavation",)))
+    dz = ref_excavation_depth(soil, r, ng, hg, s, k_e)
+    assert (dz > 0.0) == (s > 0.0 and ng > 0)
+    fz, fx, tq = ref_integrals(soil, r, b, h - dz, s)
+    assert float(f.vertical_force) == pytest.approx(fz, rel=QUAD_REL)
+    assert float(f.drawbar_pull) == pytest.approx(fx, abs=QUAD_REL * abs(fz))
+    assert float(f.torque) == pytest.approx(tq, abs=QUAD_REL * abs(fz) * r)
+    assert float(f.sinkage) == pytest.approx(h, rel=1e-12)
+
+
+@pytest.mark.parametrize("s", [0.3, 0.9])
+def test_lug_excavation_steady_state_sinks_by_the_trench_depth(s):
+    """Under the same load, the steady state with lug_excavation is the base model's lowered by dz: sinkage + dz
+    (the documented depth, evaluated here), the same drawbar pull, torque and vertical force; its derivative with
+    respect to k_e is dz / k_e (dz is linear in k_e, and nothing else moves)."""
+    soil = load_soil("cmu_sand").set(lug_excavation_efficiency=jnp.asarray(0.7))
+    wheel = make_wheel(0.058, 0.05, grouser_count=30, grouser_height=0.005)
+    spec = ModelSpec(effects=("slip_sinkage", "lug_excavation"))
+    base = steady_state(soil, wheel, 24.0, s, spec=ModelSpec(effects=("slip_sinkage",)))
+    on = steady_state(soil, wheel, 24.0, s, spec=spec)
+    dz = ref_excavation_depth(soil, 0.058, 30, 0.005, s, 0.7)
+    assert float(on.sinkage) == pytest.approx(float(base.sinkage) + dz, rel=1e-10)
+    for k in ("drawbar_pull", "torque", "vertical_force"):
+        assert float(getattr(on, k)) == pytest.approx(float(getattr(base, k)), rel=1e-9), k
+    g = jax.grad(lambda k: steady_state(soil.set(lug_excavation_efficiency=k), wheel, 24.0, s, spec=spec).sinkage)(
+        jnp.asarray(0.7))
+    assert float(g) == pytest.approx(dz / 0.7, rel=1e-8)
+
+
 @pytest.mark.parametrize("effect", effect_names())
 def test_every_effect_changes_the_result_and_vanishes_with_its_parameter(effect):
     """Each effect changes the steady state in driving or in skid (skid_wedge acts in skid only), and with its

@@ -14,6 +14,8 @@ default, physical range, unit) and source. An effect acts through up to three ho
 * ``stress_scale(theta, theta_f, theta_m, s, h, wheel, p) -> (f_sigma, f_tau)``   (factors on the normal stress
   and the shear strength at each node of the arc)
 * ``shear_modulus(K, s, p) -> K``              (Janosi-Hanamoto shear modulus)
+* ``excavation(s, phi, wheel, p) -> dz``       (depth of the trench the wheel digs under itself [m]: the stresses
+  act on the soil below it, the sinkage h counts from the undisturbed surface)
 
 ``p`` maps the effect's parameter names to values (taken from the soil). A new effect is one new
 entry here; the fitting and discovery layers iterate over the registry.
@@ -57,6 +59,7 @@ class Effect:
     shear_strength: Callable | None = None
     stress_scale: Callable | None = None   # (theta, theta_f, theta_m, s, h, wheel, p) -> (f_sigma, f_tau)
     shear_modulus: Callable | None = None  # (K, s, p) -> K
+    excavation: Callable | None = None     # (s, phi, wheel, p) -> trench depth dz [m]
     uses_lugs: bool = False  # its force hook reads the lug quadrature (theta_g, weights_g, shear_mobilisation_g)
 
     @property
@@ -296,8 +299,54 @@ RIM_INTERFACE = Effect(
     shear_strength=_rim_strength,
 )
 
+# -------------------------------------------------------------------------------------- lug_excavation
+EXCAVATION_SLIP_CAP = 0.95  # s/(1 - s) <= 19: a wheel spinning in place digs without limit; trials are finite
+
+
+def lug_excavation_depth(slip, radius, grouser_height, grouser_count, phi, efficiency):
+    """Depth dz [m] of the trench that a slipping lugged wheel digs under itself (0 in skid and for a smooth rim).
+
+    Kinematics: the soil inside the lugs' failure wedges (the share chi_s of the shear surface, as in
+    ``rim_interface``) moves with the rim, a layer of thickness chi_s h_g. Relative to the ground it moves rearward
+    at the slip velocity r w - v = s r w, while the axle moves forward at v = (1 - s) r w; per unit of travel the
+    lugs carry b chi_s h_g s / (1 - s) of soil from under the wheel to behind it, which lowers the wheel's path by
+    dz = k_e chi_s h_g s / (1 - s) (k_e = 1: all of that layer is carried away; soil flowing back between the lugs
+    makes it smaller). s is capped at 0.95."""
+    s = jnp.clip(slip, 0.0, EXCAVATION_SLIP_CAP)
+    chi = lug_soil_share(radius, grouser_height, grouser_count, phi)
+    return efficiency * chi * grouser_height * s / (1.0 - s)
+
+
+def _lug_excavation(s, phi, wheel, p):
+    return lug_excavation_depth(s, wheel.radius, wheel.grouser_height, wheel.grouser_count, phi,
+                                p["lug_excavation_efficiency"])
+
+
+LUG_EXCAVATION = Effect(
+    name="lug_excavation",
+    summary="a slipping lugged wheel carries soil from under itself to behind it and sinks into the trench it digs "
+            "(slip sinkage that grows with the lugs; none in skid, none for a smooth rim)",
+    equation="dz = k_e chi_s h_g s / (1 - s) for s > 0 (s capped at 0.95; dz = 0 for s <= 0), chi_s = min(1, N_g h_g "
+             "tan(45 deg + phi/2) / (2 pi (r + h_g))) (the lugs' soil share, as in rim_interface): the layer chi_s h_g "
+             "trapped by the lugs moves rearward at the slip velocity s r w while the axle advances at (1 - s) r w. "
+             "The lugs cut the soil where they enter it: the wheel runs in a trench of depth dz and every stress acts "
+             "on the soil below the trench floor, i.e. the forces are those at the compaction sinkage h - dz, where h "
+             "is the sinkage below the undisturbed surface (reported and measured)",
+    source="slip sinkage as excavation by the slipping wheel: Lyasko, J. Terramechanics 47(1):21-31 (2010) (total "
+           "sinkage = static + slip sinkage from the soil carried away); lugged wheels sink 3-7x their static sinkage "
+           "at slip 0.6 (Ding, Gao, Deng, Tao, J. Cent. South Univ. Technol. 17:129-135, 2010); soil moving with "
+           "the lugs: Wong, Theory of Ground Vehicles, 4th ed. (2008) (shear at the grouser tips); the lug wedge: "
+           "Rankine passive failure, as in grouser_thrust and rim_interface. The kinematic transport per unit travel "
+           "s/(1 - s) is derived here",
+    params=(EffectParam("lug_excavation_efficiency", 1.0, 0.0, 3.0, "-",
+                        "k_e, 1 = the kinematic theory (the lugs' whole soil layer carried rearward); "
+                        "no published value"),),
+    excavation=_lug_excavation,
+)
+
 _REGISTRY: dict[str, Effect] = {e.name: e for e in (SLIP_SINKAGE, GROUSER_THRUST, BULLDOZING, REAR_REGION,
-                                                    STRESS_PEAK_SHIFT, LUG_TIP_SHEAR, RIM_INTERFACE, SKID_WEDGE)}
+                                                    STRESS_PEAK_SHIFT, LUG_TIP_SHEAR, RIM_INTERFACE, SKID_WEDGE,
+                                                    LUG_EXCAVATION)}
 
 
 def registry() -> dict[str, Effect]:

@@ -168,6 +168,16 @@ def slip_ratio(v, r_omega):
     return jnp.clip((r_omega - v) / den, -1.0, 1.0)
 
 
+def excavation_depth(soil: Soil, wheel: Wheel, slip, spec: ModelSpec = ModelSpec()):
+    """Depth [m] of the trench the enabled effects dig under the wheel at slip ``s`` (0 without such effects)."""
+    p = _effect_param_view(soil)
+    dz = jnp.zeros_like(jnp.asarray(slip, dtype=jnp.result_type(slip, wheel.radius)))
+    for e in (effects_lib.get(n) for n in spec.effects):
+        if e.excavation is not None:
+            dz = dz + e.excavation(slip, soil.friction_angle, wheel, p)
+    return dz
+
+
 def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: ModelSpec = ModelSpec(),
                    travel_sign=1.0) -> SoilForces:
     """Forces for forward travel at slip ``s`` and slip-angle tangent (core of :func:`wheel_soil_forces`)."""
@@ -177,9 +187,11 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     # no-contact threshold: _H_EPS, or a few float eps of the radius where that is larger (float32: 1 - h/r
     # must differ from 1, or d acos/dh is infinite and 0 * inf poisons the gradient of the masked branch)
     h_min = jnp.maximum(_H_EPS, 16.0 * jnp.finfo(jnp.result_type(r, sinkage)).eps * r)
-    contact = sinkage > h_min
-    h = jnp.where(contact, jnp.minimum(sinkage, r), h_min)
     s = jnp.clip(slip, -1.0, 1.0)
+    dz = excavation_depth(soil, wheel, s, spec)  # the trench the wheel digs (lug_excavation): stresses act below it
+    h_c = sinkage - dz                             # compaction sinkage
+    contact = h_c > h_min
+    h = jnp.where(contact, jnp.minimum(h_c, r), h_min)
     b = effective_width(wheel, h)
     n = soil.n
     for e in enabled:
@@ -275,7 +287,7 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     zero = jnp.zeros_like(fx)
     out = lambda v: jnp.where(contact, v, zero)  # noqa: E731
     return SoilForces(drawbar_pull=out(fx) * travel_sign, vertical_force=out(fz), torque=out(torque) * travel_sign,
-                      lateral_force=out(fy), sinkage=jnp.where(contact, h, jnp.maximum(sinkage, 0.0)) * 1.0,
+                      lateral_force=out(fy), sinkage=jnp.where(contact, h + dz, jnp.maximum(sinkage, 0.0)) * 1.0,
                       slip=s, theta_f=out(theta_f), theta_m=out(theta_m), theta_r=out(theta_r))
 
 

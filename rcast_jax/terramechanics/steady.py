@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 
 from rcast_jax.core.smath import bisect
-from rcast_jax.terramechanics.forces import ModelSpec, SoilForces, forces_at_slip
+from rcast_jax.terramechanics.forces import ModelSpec, SoilForces, excavation_depth, forces_at_slip
 from rcast_jax.terramechanics.params import Soil, Wheel
 
 BISECTION_STEPS = 7   # brackets log h to log(h_max / h_min) / 2^7 = 0.13 (h within +-6 %) ...
@@ -26,15 +26,19 @@ H_MIN_RATIO = 1e-7    # h_min = 1e-7 r: the solve returns at least this (~1e-8 m
 
 def solve_sinkage(soil: Soil, wheel: Wheel, load, slip, tan_beta=0.0, spec: ModelSpec = ModelSpec(),
                   h_max_ratio: float = 0.999):
-    """Sinkage h [m] with Fz(h) = load [N] at the given slip (h_max = h_max_ratio * r if unsupported)."""
+    """Sinkage h [m] with Fz(h) = load [N] at the given slip (h_max = h_max_ratio * r if unsupported).
+
+    h counts from the undisturbed surface; where an effect digs a trench of depth dz (lug_excavation) the soil
+    is compacted by h - dz, and the solve works in log(h - dz) (Fz = 0 above the trench floor)."""
     r = wheel.radius
+    dz = jax.lax.stop_gradient(excavation_depth(soil, wheel, slip, spec))  # only moves the bracket
 
     def residual(h):
         return forces_at_slip(soil, wheel, h, slip, tan_beta, spec).vertical_force - load
 
     def solve(f, h0):
         del h0
-        g = lambda x: f(jnp.exp(x))  # noqa: E731
+        g = lambda x: f(dz + jnp.exp(x))  # noqa: E731  (x = log of the compaction sinkage h - dz)
         lo, hi = bisect(g, jnp.log(H_MIN_RATIO * r), jnp.log(h_max_ratio * r), BISECTION_STEPS)
 
         def newton(_, x):
@@ -42,7 +46,7 @@ def solve_sinkage(soil: Soil, wheel: Wheel, load, slip, tan_beta=0.0, spec: Mode
             step = val / jnp.where(slope > 0.0, slope, 1.0)
             return jnp.clip(x - step, lo, hi)  # stay in the bracket: Fz is monotone there
 
-        return jnp.exp(jax.lax.fori_loop(0, NEWTON_STEPS, newton, 0.5 * (lo + hi)))
+        return dz + jnp.exp(jax.lax.fori_loop(0, NEWTON_STEPS, newton, 0.5 * (lo + hi)))
 
     def tangent_solve(g, y):
         return y / g(jnp.ones_like(y))
