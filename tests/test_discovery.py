@@ -135,3 +135,40 @@ def test_a_gap_above_two_noise_units_is_never_left_unsaid():
     assert "bulldozing" in text and "not significant" in text
     assert "follows the data" in verdict([], 1.1, worst, [refused])
     assert "named slip_sinkage" in verdict(["slip_sinkage"], 1.4, worst, [])
+
+
+def test_extra_starts_keep_the_fit_with_the_lowest_training_chi2():
+    """``fit_starts`` (candidate and fold fits on real data): each item is fitted from its own start and from
+    spread starts; the returned fit is the one of lowest chi^2 among them, so never worse than the single warm
+    start, and one start is exactly the plain chunked fit."""
+    import numpy as np
+
+    from rcast_jax.discovery import workflow as wf
+    from rcast_jax.fitting import DEFAULT_FREE
+    from rcast_jax.fitting.data import prepare
+    from rcast_jax.terramechanics import terms
+
+    true = load_soil("lete_sand")
+    ds = synthetic.make_dataset(true, [("g12", make_wheel(0.1, 0.06, 12, 0.008))], [30.0, 70.0], [0.1, 0.4, 0.7],
+                                trials=2, seed=5, spec=ModelSpec(effects=("slip_sinkage",)))
+    problem = wf.make_problem(DEFAULT_FREE)
+    fd, _, _ = prepare(ds)
+    init = terms.with_term_params(load_soil("dry_sand"))  # the discovery's soil carries the terms' parameters
+    names = problem.space.names
+    mask = np.array([1.0 if (o == "" or o == "slip_sinkage") else 0.0 for o in problem.owner])
+    u0 = np.array([problem.space.transforms[i].inverse(float(init.get(n)) if o == "" else 0.3)
+                   for i, (n, o) in enumerate(zip(names, problem.owner))])
+    items = [(fd, u0, mask), (fd, u0 + 0.3 * mask, mask)]
+    fixed = np.zeros(len(names))
+    one = wf._run_chunks(problem, 25, init, items, fixed, ftol=1e-8)
+    same = wf._run_best_of(problem, 25, init, items, fixed, 1e-8, 1, 0.5, np.random.default_rng(0))
+    np.testing.assert_array_equal(one[1], same[1])
+    best = wf._run_best_of(problem, 25, init, items, fixed, 1e-8, 3, 0.5, np.random.default_rng(0))
+    rng = np.random.default_rng(0)  # the same offsets, fitted one by one
+    for j, (d, u, m) in enumerate(items):
+        off = rng.standard_normal((3, len(u))) * 0.5 * (m > 0)
+        off[0] = 0.0
+        each = wf._run_chunks(problem, 25, init, [(d, u + o, m) for o in off], fixed, ftol=1e-8)
+        assert best[1][j] == pytest.approx(np.min(each[1]), rel=1e-10)
+        assert best[1][j] <= one[1][j] * (1 + 1e-12)
+        np.testing.assert_allclose(best[0][j], each[0][int(np.argmin(each[1]))], rtol=1e-10, atol=1e-12)

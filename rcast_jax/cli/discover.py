@@ -23,13 +23,19 @@ def register(sub) -> None:
                    "(default: -0.6 to 0.9 in steps of 0.1; write --next-slips=-0.5,0.2 when the first is negative)")
     p.add_argument("--next-trials", type=int, default=3, help="repeats planned at each level of the next measurement")
     p.add_argument("--next-levels", type=int, default=3, help="slip levels of the next measurement")
+    p.add_argument("--fit-starts", type=int, default=1,
+                   help="starts of every candidate and fold fit (1: warm start only; more: also spread starts, the "
+                        "best training chi^2 wins; for real data with several optima)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the base fit's starts and of --fit-starts")
     p.add_argument("--out", required=True)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     enable_x64(True)
+    from rcast_jax.core.errors import ConfigError
     from rcast_jax.discovery import DiscoverySettings, discover
+    from rcast_jax.fitting import FitSettings
     from rcast_jax.discovery import report
     from rcast_jax.io import provenance
     from rcast_jax.terramechanics import load_soil
@@ -40,7 +46,10 @@ def run(args: argparse.Namespace) -> int:
     soil = load_soil(args.soil_init)
     base = check_names([e for e in args.base_effects.split(",") if e], "--base-effects")
     excl = check_names([e for e in args.exclude_effects.split(",") if e], "--exclude-effects")
+    if args.fit_starts < 1:
+        raise ConfigError("<command line>", "--fit-starts", f"= {args.fit_starts} is out of range", ">= 1")
     settings = DiscoverySettings(cv_by=args.cv_by, exclude_effects=excl, proposals=not args.no_proposals,
+                                 fit_starts=args.fit_starts, fit=FitSettings(starts=4, seed=args.seed),
                                  next_loads=_numbers(args.next_loads, "--next-loads", 0.0, None),
                                  next_slips=_numbers(args.next_slips, "--next-slips", -1.0, 1.0),
                                  next_trials=args.next_trials, next_levels=args.next_levels)

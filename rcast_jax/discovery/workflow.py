@@ -89,6 +89,9 @@ class DiscoverySettings:
     next_trials: int = 3           # repeats planned at each slip level of the suggested measurement
     next_levels: int = 3           # slip levels of the suggested measurement (one wheel, one load)
     fit: engine.FitSettings = engine.FitSettings(starts=4)  # base fit: starts (at least 4), spread, seed
+    fit_starts: int = 1            # starts of every candidate and fold fit: the warm start, plus fit_starts - 1
+    #                                spread by fit.start_spread around it (seeded); the lowest training chi^2 wins
+    #                                (real data, where a misspecified model has several optima)
 
 
 def _all_effect_params():
@@ -226,6 +229,23 @@ def _run_chunks(problem, iters, base, items, fixed, jacobians=False, ftol=POLISH
     out = (np.concatenate(us), np.concatenate(chis), np.concatenate(fishers), np.concatenate(dones),
            np.concatenate(res), np.concatenate(ys))
     return out + (np.concatenate(jacs),) if jacobians else out
+
+
+def _run_best_of(problem, iters, base, items, fixed, ftol, starts: int, spread: float, rng):
+    """:func:`_run_chunks` with ``starts`` fits per item: the item's own start, and ``starts - 1`` more with the
+    free parameters (its mask) moved by ``spread`` x N(0, 1) in the unconstrained space (``rng``: seeded); per
+    item the fit with the lowest chi^2 on its training rows is returned. ``starts = 1``: exactly _run_chunks."""
+    if starts <= 1 or not items:
+        return _run_chunks(problem, iters, base, items, fixed, ftol=ftol)
+    many = []
+    for data, u0, m in items:
+        offsets = rng.standard_normal((starts, len(u0))) * spread * (np.asarray(m) > 0)
+        offsets[0] = 0.0
+        many.extend((data, np.asarray(u0, dtype=float) + o, m) for o in offsets)
+    out = _run_chunks(problem, iters, base, many, fixed, ftol=ftol)
+    chi2 = np.where(np.isfinite(out[1]), out[1], np.inf).reshape(len(items), starts)
+    pick = np.arange(len(items)) * starts + np.argmin(chi2, axis=1)
+    return tuple(x[pick] for x in out)
 
 
 @dataclasses.dataclass
@@ -465,6 +485,8 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             r.notes.append("numerical error is not negligible against the noise: " + str(r.numerics))
     log(f"numerics checked ({time.time() - t0:.1f} s)")
 
+    rng = np.random.default_rng(settings.fit.seed + 1)  # extra starts of candidate / fold fits (fit_starts > 1)
+
     def fold_masks(r: _Run):
         """Row masks of the folds' training rows (padded to the batch's rows)."""
         rm = np.asarray(r.data.row_mask)
@@ -494,12 +516,13 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             masks.append(m)
         # two passes: every model on all its training rows first, then its folds warm-started from that optimum
         # (a fold drops a sixth of the levels: its optimum is a few LM steps away, not a whole refit)
-        u, chi2, fisher, done, r_full, y_all = _run_chunks(problem, iters or settings.lm_iters, soil_init, fulls,
-                                                           fixed, ftol=POLISH_FTOL if iters else settings.lm_ftol)
+        u, chi2, fisher, done, r_full, y_all = _run_best_of(
+            problem, iters or settings.lm_iters, soil_init, fulls, fixed, POLISH_FTOL if iters else settings.lm_ftol,
+            settings.fit_starts, settings.fit.start_spread, rng)
         fold_items = [(r.data.replace(row_mask=jnp.asarray(f)), u[j], masks[j])
                       for j, (r, _, _) in enumerate(jobs) for f in fold_masks(r)]
-        r_folds = (_run_chunks(problem, settings.lm_iters, soil_init, fold_items, fixed, ftol=settings.lm_ftol)[4]
-                   if fold_items else [])
+        r_folds = (_run_best_of(problem, settings.lm_iters, soil_init, fold_items, fixed, settings.lm_ftol,
+                                settings.fit_starts, settings.fit.start_spread, rng)[4] if fold_items else [])
         out = []
         f0 = 0  # the first fold of job j in r_folds
         for j, (r, act, _) in enumerate(jobs):
