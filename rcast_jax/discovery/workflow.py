@@ -679,6 +679,11 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
     public = lambda d: {k: v for k, v in d.items() if not k.startswith("_")}  # noqa: E731
     proposal = public(r.proposal) if r.proposal else None
     hyps = [public(h) for h in r.hypotheses]
+    notes = list(r.notes)
+    if settings.fit_starts == 1 and gap_after > 2.0:
+        notes.append("candidate and fold fits ran from one (warm) start each; where a model does not follow the "
+                     "data it may have several optima and the selection can change with them: compare a run with "
+                     "--fit-starts 8 (results/discovery/README.md)")
     return DiscoveryResult(
         verdict=verdict(selected, gap_after, worst, r.candidates, proposal, hyps, r.next_measurement),
         worst_groups=worst, proposal=proposal, hypotheses=hyps, next_measurement=r.next_measurement,
@@ -690,7 +695,7 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
         diagnostics_before=diagnostics(r.ds, r.levels, r_b, int(r.before["mask"].sum()), y_b),
         diagnostics_after=diagnostics(r.ds, r.levels, r_a, int(r.current["mask"].sum()), y_a),
         params_before=params_of(r.before), params_after=params_of(r.current), folds=len(r.folds),
-        cv_by=settings.cv_by, wall_time_s=wall, notes=r.notes, residuals_before=r_b, residuals_after=r_a,
+        cv_by=settings.cv_by, wall_time_s=wall, notes=notes, residuals_before=r_b, residuals_after=r_a,
         soil_before=terms_lib.without_term_params(soil_init.set(**phys_of(r.before))),
         soil_after=terms_lib.without_term_params(soil_init.set(**phys_of(r.current))),
         curves=_curves(r, problem, soil_init, fixed))
