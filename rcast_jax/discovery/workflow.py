@@ -231,9 +231,6 @@ def _run_chunks(problem, iters, base, items, fixed, jacobians=False, ftol=POLISH
     return out + (np.concatenate(jacs),) if jacobians else out
 
 
-HELD_OUT_KEYS = ("cv_per_level", "cv", "cv_rms_by_quantity")  # the parts of an evaluation from the fold fits
-
-
 def _run_best_of(problem, iters, base, items, fixed, ftol, starts: int, spread: float, rng):
     """:func:`_run_chunks` with ``starts`` fits per item: the item's own start, and ``starts - 1`` more with the
     free parameters (its mask) moved by ``spread`` x N(0, 1) in the unconstrained space (``rng``: seeded); per
@@ -500,9 +497,8 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             out.append(m * rm)
         return out
 
-    def evaluate(jobs, iters=None, folds=True):
-        """jobs: list of (run, active set, start u). Returns one evaluation dict per job (``folds=False``: the
-        full fits only, without the held-out keys)."""
+    def evaluate(jobs, iters=None):
+        """jobs: list of (run, active set, start u). Returns one evaluation dict per job."""
         fulls, masks = [], []
         for r, act, u_start in jobs:
             m = mask_for(act)
@@ -523,10 +519,6 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
         u, chi2, fisher, done, r_full, y_all = _run_best_of(
             problem, iters or settings.lm_iters, soil_init, fulls, fixed, POLISH_FTOL if iters else settings.lm_ftol,
             settings.fit_starts, settings.fit.start_spread, rng)
-        if not folds:
-            return [{"active": act, "u": np.asarray(u[j]), "chi2": float(chi2[j]), "fisher": np.asarray(fisher[j]),
-                     "mask": np.asarray(masks[j]), "converged": bool(done[j]), "residuals": r_full[j][:len(r.ds)],
-                     "y": y_all[j][:len(r.ds)]} for j, (r, act, _) in enumerate(jobs)]
         fold_items = [(r.data.replace(row_mask=jnp.asarray(f)), u[j], masks[j])
                       for j, (r, _, _) in enumerate(jobs) for f in fold_masks(r)]
         r_folds = (_run_best_of(problem, settings.lm_iters, soil_init, fold_items, fixed, settings.lm_ftol,
@@ -604,14 +596,11 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                     log(f"accepted {cand.name}: held-out gain {cand.cv_gain:.1%}, p = {cand.p_value:.2g}")
                 else:
                     r.done = True
-            if polish:  # converge the new current models' full fits further before they serve as the next
-                #             baseline; the held-out scores stay those the acceptance was judged on (with several
-                #             starts a refit of the folds may land in other optima: the score would change
-                #             without any change of the model)
+            if polish:  # converge the new current models further before they serve as the next baseline
                 for r, ev in zip(polish, evaluate([(r, r.active, r.current["u"]) for r in polish],
-                                                  iters=settings.polish_iters, folds=False)):
+                                                  iters=settings.polish_iters)):
                     if ev["chi2"] <= r.current["chi2"]:
-                        r.current = {**ev, **{k: r.current[k] for k in HELD_OUT_KEYS}}
+                        r.current = ev
             if progress is not None and stage == "registry":
                 progress(max(r.rounds.get(stage, 0) for r in active_runs), len(pool))
 
