@@ -88,6 +88,11 @@ def proposal_summary(r) -> dict:
         parts.append(f"{lib[name].equation} with a = {v:.3g} (95 % [{lo:.3g}, {hi:.3g}])")
     ev = r.current
     gap_b, gap_a = math.sqrt(r.named["cv"]), math.sqrt(ev["cv"])
+    if not gap_a < gap_b:  # accepted on its round's scores, but the polished model's folds do not confirm it
+        return {"proposed": False, "terms_tried": len({c.name for c in tried}),
+                "best_refused": {"terms": [n for _, n in accepted], "cv_gain": 1.0 - ev["cv"] / r.named["cv"],
+                                 "reasons": [f"accepted in its round, but refitted after polishing its held-out gap "
+                                             f"is {gap_b:.3g} -> {gap_a:.3g}: not confirmed"]}}
     return {"proposed": True, "terms": [n for _, n in accepted], "formula": "; ".join(parts),
             "summaries": [lib[n].summary for _, n in accepted], "params": params, "intervals": intervals,
             "gap_before": gap_b, "gap_after": gap_a, "cv_gain": 1.0 - ev["cv"] / r.named["cv"],
