@@ -172,3 +172,23 @@ def test_extra_starts_keep_the_fit_with_the_lowest_training_chi2():
         assert best[1][j] == pytest.approx(np.min(each[1]), rel=1e-10)
         assert best[1][j] <= one[1][j] * (1 + 1e-12)
         np.testing.assert_allclose(best[0][j], each[0][int(np.argmin(each[1]))], rtol=1e-10, atol=1e-12)
+
+
+def test_a_fold_does_not_inherit_a_parameter_only_its_held_out_rows_inform():
+    """fold_start: a free parameter whose Jacobian column is zero on the fold's training rows but not on all rows
+    (a lug parameter when only a smooth wheel is trained on) restarts from its default; one informed by the
+    training rows, one informed by no row, and a parameter that is not free keep the all-rows value."""
+    import numpy as np
+
+    from rcast_jax.discovery.workflow import fold_start
+    rows, q = 4, 3
+    u_full, u_reset = np.array([0.1, 0.2, 0.3, 0.4]), np.array([9.0, 9.0, 9.0, 9.0])
+    mask = np.array([1.0, 1.0, 1.0, 0.0])            # parameters 0, 1, 2 free (slots 0, 1, 2)
+    jac = np.zeros((rows, q, 3))
+    jac[:, :, 0] = 1.0                                # informed everywhere
+    jac[2:, :, 1] = 1.0                               # informed by rows 2, 3 only
+    train = np.array([1.0, 1.0, 0.0, 0.0])            # the fold trains on rows 0, 1
+    out = fold_start(u_full, mask, jac.reshape(rows * q, 3), train, u_reset)
+    np.testing.assert_array_equal(out, [0.1, 9.0, 0.3, 0.4])
+    out = fold_start(u_full, mask, jac.reshape(rows * q, 3), np.array([0.0, 0.0, 1.0, 1.0]), u_reset)
+    np.testing.assert_array_equal(out, u_full)
