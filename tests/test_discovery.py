@@ -172,6 +172,18 @@ def test_extra_starts_keep_the_fit_with_the_lowest_training_chi2():
         assert best[1][j] == pytest.approx(np.min(each[1]), rel=1e-10)
         assert best[1][j] <= one[1][j] * (1 + 1e-12)
         np.testing.assert_allclose(best[0][j], each[0][int(np.argmin(each[1]))], rtol=1e-10, atol=1e-12)
+    # ``keep`` (a fold's reset slots): the extra starts leave those slots at the item's start, move the rest
+    keep_slot = int(np.flatnonzero(mask)[-1])
+    keep = [np.arange(len(names)) == keep_slot] * 2
+    rng = np.random.default_rng(0)
+    kept = wf._run_best_of(problem, 25, init, items, fixed, 1e-8, 3, 0.5, rng, keep=keep)
+    rng = np.random.default_rng(0)
+    for j, (d, u, m) in enumerate(items):
+        off = rng.standard_normal((3, len(u))) * 0.5 * ((m > 0) & ~keep[j])
+        off[0] = 0.0
+        assert np.all(off[:, keep_slot] == 0.0) and np.any(off[1:] != 0.0)
+        each = wf._run_chunks(problem, 25, init, [(d, u + o, m) for o in off], fixed, ftol=1e-8)
+        assert kept[1][j] == pytest.approx(np.min(each[1]), rel=1e-10)
 
 
 def test_a_fold_does_not_inherit_a_parameter_only_its_held_out_rows_inform():
@@ -188,7 +200,9 @@ def test_a_fold_does_not_inherit_a_parameter_only_its_held_out_rows_inform():
     jac[:, :, 0] = 1.0                                # informed everywhere
     jac[2:, :, 1] = 1.0                               # informed by rows 2, 3 only
     train = np.array([1.0, 1.0, 0.0, 0.0])            # the fold trains on rows 0, 1
-    out = fold_start(u_full, mask, jac.reshape(rows * q, 3), train, u_reset)
+    out, reset = fold_start(u_full, mask, jac.reshape(rows * q, 3), train, u_reset)
     np.testing.assert_array_equal(out, [0.1, 9.0, 0.3, 0.4])
-    out = fold_start(u_full, mask, jac.reshape(rows * q, 3), np.array([0.0, 0.0, 1.0, 1.0]), u_reset)
+    np.testing.assert_array_equal(reset, [False, True, False, False])
+    out, reset = fold_start(u_full, mask, jac.reshape(rows * q, 3), np.array([0.0, 0.0, 1.0, 1.0]), u_reset)
     np.testing.assert_array_equal(out, u_full)
+    assert not reset.any()

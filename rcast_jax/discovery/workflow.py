@@ -231,31 +231,41 @@ def _run_chunks(problem, iters, base, items, fixed, jacobians=False, ftol=POLISH
     return out + (np.concatenate(jacs),) if jacobians else out
 
 
-def fold_start(u_full, mask, jac_full, train, u_reset) -> np.ndarray:
+def fold_start(u_full, mask, jac_full, train, u_reset) -> tuple[np.ndarray, np.ndarray]:
     """A fold's start: the all-rows optimum ``u_full``, except that a free parameter which only the fold's
     held-out rows inform -- its column of the all-rows residual Jacobian ``jac_full`` ((rows x quantities, free
     slots), slots in index order) is zero on the training rows ``train`` but not on all rows, e.g. a lug parameter
     when the training rows are a smooth wheel's -- starts from ``u_reset`` (its default) instead. Without this it
-    would carry the value learned from the held-out rows into their prediction (the fold fit cannot move it)."""
-    u0 = np.array(u_full, dtype=float).copy()
+    would carry the value learned from the held-out rows into their prediction (the fold fit cannot move it).
+    Returns the start and the boolean mask of the reset slots (extra starts must not move them either: the
+    training chi^2 cannot tell their values apart, so the winning start would pick one at random)."""
+    u0 = np.array(u_full, dtype=float)
+    reset = np.zeros(len(u0), dtype=bool)
     free = np.flatnonzero(np.asarray(mask) > 0)
     j = np.asarray(jac_full).reshape(len(train), -1, np.asarray(jac_full).shape[-1])  # (rows, quantities, slots)
     rows = np.asarray(train) > 0
     for k, i in enumerate(free):
         if np.any(j[:, :, k] != 0.0) and not np.any(j[rows, :, k] != 0.0):
             u0[i] = u_reset[i]
-    return u0
+            reset[i] = True
+    return u0, reset
 
 
-def _run_best_of(problem, iters, base, items, fixed, ftol, starts: int, spread: float, rng, jacobians=False):
+def _run_best_of(problem, iters, base, items, fixed, ftol, starts: int, spread: float, rng, jacobians=False,
+                 keep=None):
     """:func:`_run_chunks` with ``starts`` fits per item: the item's own start, and ``starts - 1`` more with the
     free parameters (its mask) moved by ``spread`` x N(0, 1) in the unconstrained space (``rng``: seeded); per
-    item the fit with the lowest chi^2 on its training rows is returned. ``starts = 1``: exactly _run_chunks."""
+    item the fit with the lowest chi^2 on its training rows is returned. ``keep``: per item, a boolean mask of
+    free slots the extra starts leave at the item's start (see :func:`fold_start`). ``starts = 1``: exactly
+    _run_chunks."""
     if starts <= 1 or not items:
         return _run_chunks(problem, iters, base, items, fixed, jacobians=jacobians, ftol=ftol)
     many = []
-    for data, u0, m in items:
-        offsets = rng.standard_normal((starts, len(u0))) * spread * (np.asarray(m) > 0)
+    for k, (data, u0, m) in enumerate(items):
+        move = np.asarray(m) > 0
+        if keep is not None:
+            move = move & ~np.asarray(keep[k], dtype=bool)
+        offsets = rng.standard_normal((starts, len(u0))) * spread * move
         offsets[0] = 0.0
         many.extend((data, np.asarray(u0, dtype=float) + o, m) for o in offsets)
     out = _run_chunks(problem, iters, base, many, fixed, jacobians=jacobians, ftol=ftol)
@@ -518,9 +528,6 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
     u_reset = np.array([problem.space.transforms[i].inverse(float(soil_init.get(n)) if problem.owner[i] == ""
                                                            else effect_defaults[n]) for i, n in enumerate(names)])
 
-    def _fold_start(u_full, m, jac_full, train):
-        return fold_start(u_full, m, jac_full, train, u_reset)
-
     def evaluate(jobs, iters=None):
         """jobs: list of (run, active set, start u). Returns one evaluation dict per job."""
         fulls, masks = [], []
@@ -543,10 +550,15 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
         u, chi2, fisher, done, r_full, y_all, jac = _run_best_of(
             problem, iters or settings.lm_iters, soil_init, fulls, fixed, POLISH_FTOL if iters else settings.lm_ftol,
             settings.fit_starts, settings.fit.start_spread, rng, jacobians=True)
-        fold_items = [(r.data.replace(row_mask=jnp.asarray(f)), _fold_start(u[j], masks[j], jac[j], f), masks[j])
-                      for j, (r, _, _) in enumerate(jobs) for f in fold_masks(r)]
+        fold_items, fold_keep = [], []
+        for j, (r, _, _) in enumerate(jobs):
+            for f in fold_masks(r):
+                u0f, reset = fold_start(u[j], masks[j], jac[j], f, u_reset)
+                fold_items.append((r.data.replace(row_mask=jnp.asarray(f)), u0f, masks[j]))
+                fold_keep.append(reset)
         r_folds = (_run_best_of(problem, settings.lm_iters, soil_init, fold_items, fixed, settings.lm_ftol,
-                                settings.fit_starts, settings.fit.start_spread, rng)[4] if fold_items else [])
+                                settings.fit_starts, settings.fit.start_spread, rng, keep=fold_keep)[4]
+                   if fold_items else [])
         out = []
         f0 = 0  # the first fold of job j in r_folds
         for j, (r, act, _) in enumerate(jobs):
