@@ -184,6 +184,13 @@ def test_extra_starts_keep_the_fit_with_the_lowest_training_chi2():
         assert np.all(off[:, keep_slot] == 0.0) and np.any(off[1:] != 0.0)
         each = wf._run_chunks(problem, 25, init, [(d, u + o, m) for o in off], fixed, ftol=1e-8)
         assert kept[1][j] == pytest.approx(np.min(each[1]), rel=1e-10)
+    # ``extra`` (fresh starts): further starts of an item; the lowest training chi^2 among all of them wins
+    far = [[u0 - 0.4 * mask], [u0 + 0.6 * mask, u0 - 0.2 * mask]]
+    fresh = wf._run_best_of(problem, 25, init, items, fixed, 1e-8, 1, 0.5, np.random.default_rng(0), extra=far)
+    for j, (d, u, m) in enumerate(items):
+        each = wf._run_chunks(problem, 25, init, [(d, u, m)] + [(d, e, m) for e in far[j]], fixed, ftol=1e-8)
+        assert fresh[1][j] == pytest.approx(np.min(each[1]), rel=1e-10)
+        np.testing.assert_allclose(fresh[0][j], each[0][int(np.argmin(each[1]))], rtol=1e-10, atol=1e-12)
 
 
 def test_a_fold_does_not_inherit_a_parameter_only_its_held_out_rows_inform():

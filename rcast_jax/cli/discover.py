@@ -26,6 +26,10 @@ def register(sub) -> None:
     p.add_argument("--fit-starts", type=int, default=1,
                    help="starts of every candidate and fold fit (1: warm start only; more: also spread starts, the "
                         "best training chi^2 wins; for real data with several optima)")
+    p.add_argument("--fresh-starts", type=int, default=0,
+                   help="more starts of every candidate fit from the base fit's start points (the initial soil and "
+                        "its spread, effect parameters at their theory values): an added effect can move the soil "
+                        "to another optimum that no step from the current model reaches")
     p.add_argument("--seed", type=int, default=0, help="seed of the base fit's starts and of --fit-starts")
     p.add_argument("--out", required=True)
     p.set_defaults(func=run)
@@ -48,8 +52,11 @@ def run(args: argparse.Namespace) -> int:
     excl = check_names([e for e in args.exclude_effects.split(",") if e], "--exclude-effects")
     if args.fit_starts < 1:
         raise ConfigError("<command line>", "--fit-starts", f"= {args.fit_starts} is out of range", ">= 1")
+    if args.fresh_starts < 0:
+        raise ConfigError("<command line>", "--fresh-starts", f"= {args.fresh_starts} is out of range", ">= 0")
     settings = DiscoverySettings(cv_by=args.cv_by, exclude_effects=excl, proposals=not args.no_proposals,
-                                 fit_starts=args.fit_starts, fit=FitSettings(starts=4, seed=args.seed),
+                                 fit_starts=args.fit_starts, fresh_starts=args.fresh_starts,
+                                 fit=FitSettings(starts=4, seed=args.seed),
                                  next_loads=_numbers(args.next_loads, "--next-loads", 0.0, None),
                                  next_slips=_numbers(args.next_slips, "--next-slips", -1.0, 1.0),
                                  next_trials=args.next_trials, next_levels=args.next_levels)

@@ -92,6 +92,10 @@ class DiscoverySettings:
     fit_starts: int = 1            # starts of every candidate and fold fit: the warm start, plus fit_starts - 1
     #                                spread by fit.start_spread around it (seeded); the lowest training chi^2 wins
     #                                (real data, where a misspecified model has several optima)
+    fresh_starts: int = 0          # more starts of every candidate's all-rows fit away from the current model: the
+    #                                first fresh_starts of the base fit's start points (the initial soil and its
+    #                                spread), effect parameters at their theory defaults; an added effect can move
+    #                                the soil to another basin that no small step from the warm start reaches
 
 
 def _all_effect_params():
@@ -252,25 +256,30 @@ def fold_start(u_full, mask, jac_full, train, u_reset) -> tuple[np.ndarray, np.n
 
 
 def _run_best_of(problem, iters, base, items, fixed, ftol, starts: int, spread: float, rng, jacobians=False,
-                 keep=None):
+                 keep=None, extra=None):
     """:func:`_run_chunks` with ``starts`` fits per item: the item's own start, and ``starts - 1`` more with the
     free parameters (its mask) moved by ``spread`` x N(0, 1) in the unconstrained space (``rng``: seeded); per
     item the fit with the lowest chi^2 on its training rows is returned. ``keep``: per item, a boolean mask of
-    free slots the extra starts leave at the item's start (see :func:`fold_start`). ``starts = 1``: exactly
-    _run_chunks."""
-    if starts <= 1 or not items:
+    free slots the extra starts leave at the item's start (see :func:`fold_start`). ``extra``: per item, an
+    array (m, parameters) of further starts (fresh starts). ``starts = 1`` and no extra: exactly _run_chunks."""
+    if not items or (starts <= 1 and not (extra is not None and any(len(e) for e in extra))):
         return _run_chunks(problem, iters, base, items, fixed, jacobians=jacobians, ftol=ftol)
-    many = []
+    many, owner = [], []
     for k, (data, u0, m) in enumerate(items):
         move = np.asarray(m) > 0
         if keep is not None:
             move = move & ~np.asarray(keep[k], dtype=bool)
-        offsets = rng.standard_normal((starts, len(u0))) * spread * move
+        offsets = rng.standard_normal((max(starts, 1), len(u0))) * spread * move if starts > 1 else np.zeros((1, len(u0)))
         offsets[0] = 0.0
-        many.extend((data, np.asarray(u0, dtype=float) + o, m) for o in offsets)
+        us = [np.asarray(u0, dtype=float) + o for o in offsets]
+        if extra is not None:
+            us += [np.asarray(e, dtype=float) for e in extra[k]]
+        many.extend((data, u, m) for u in us)
+        owner += [k] * len(us)
     out = _run_chunks(problem, iters, base, many, fixed, jacobians=jacobians, ftol=ftol)
-    chi2 = np.where(np.isfinite(out[1]), out[1], np.inf).reshape(len(items), starts)
-    pick = np.arange(len(items)) * starts + np.argmin(chi2, axis=1)
+    chi2 = np.where(np.isfinite(out[1]), out[1], np.inf)
+    owner = np.asarray(owner)
+    pick = np.array([np.flatnonzero(owner == k)[np.argmin(chi2[owner == k])] for k in range(len(items))])
     return tuple(x[pick] for x in out)
 
 
@@ -501,6 +510,13 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
     chi2_fit = np.where(np.isfinite(chi2_fit), chi2_fit, np.inf).reshape(len(runs), n_starts)
     u_base = [u_fit[k * n_starts + int(np.argmin(chi2_fit[k]))] for k in range(len(runs))]
     log(f"base fit done ({time.time() - t0:.1f} s)")
+    # fresh starts of candidate fits (settings.fresh_starts): the base fit's start points (the same seed, so the
+    # first ones are the base's own), effect parameters at their theory defaults
+    fresh_pts = np.asarray(engine.start_points(base_space, u0, dataclasses.replace(
+        settings.fit, starts=max(1, settings.fresh_starts))))
+    fresh_u = [np.array([su[base_space.names.index(n)] if n in base_space.names else
+                         problem.space.transforms[i].inverse(effect_defaults[n]) for i, n in enumerate(names)])
+               for su in fresh_pts]
     start_u = []
     for r, u in zip(runs, u_base):
         start_u.append(u)
@@ -530,7 +546,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
 
     def evaluate(jobs, iters=None):
         """jobs: list of (run, active set, start u). Returns one evaluation dict per job."""
-        fulls, masks = [], []
+        fulls, masks, fresh = [], [], []
         for r, act, u_start in jobs:
             m = mask_for(act)
             u0m = np.array(u_start, dtype=float).copy()
@@ -545,11 +561,13 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                     u0m[i] = t.inverse(float(soil_init.get(n)))
             fulls.append((r.data, u0m, m))  # all rows: row_mask of the data itself (padding rows 0)
             masks.append(m)
+            fresh.append([np.where(m > 0, fu, u0m) for fu in fresh_u[: settings.fresh_starts]]
+                         if iters is None else [])
         # two passes: every model on all its training rows first, then its folds warm-started from that optimum
         # (a fold drops a sixth of the levels: its optimum is a few LM steps away, not a whole refit)
         u, chi2, fisher, done, r_full, y_all, jac = _run_best_of(
             problem, iters or settings.lm_iters, soil_init, fulls, fixed, POLISH_FTOL if iters else settings.lm_ftol,
-            settings.fit_starts, settings.fit.start_spread, rng, jacobians=True)
+            settings.fit_starts, settings.fit.start_spread, rng, jacobians=True, extra=fresh)
         fold_items, fold_keep = [], []
         for j, (r, _, _) in enumerate(jobs):
             for f in fold_masks(r):
