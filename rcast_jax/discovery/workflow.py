@@ -298,6 +298,7 @@ class Candidate:
     accepted: bool
     reasons: list
     stage: str = "registry"  # 'registry' (named effects) or 'proposal' (correction terms)
+    held: list = dataclasses.field(default_factory=list)  # its parameters held at 0 (their base-model value)
 
 
 @dataclasses.dataclass
@@ -442,6 +443,7 @@ class _Run:
     notes: list
     active: list
     base_effects: tuple
+    held: frozenset = frozenset()       # parameters of accepted effects held at 0 (their base-model value)
     current: dict | None = None
     before: dict | None = None
     numerics: dict | None = None
@@ -545,10 +547,14 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                                                            else effect_defaults[n]) for i, n in enumerate(names)])
 
     def evaluate(jobs, iters=None):
-        """jobs: list of (run, active set, start u). Returns one evaluation dict per job."""
+        """jobs: list of (run, active set, start u[, held]). ``held``: parameter indices held at 0, their base-model
+        value (default: the run's). Returns one evaluation dict per job."""
         fulls, masks, fresh = [], [], []
-        for r, act, u_start in jobs:
+        for job in jobs:
+            r, act, u_start = job[:3]
+            held = job[3] if len(job) > 3 else r.held
             m = mask_for(act)
+            m[list(held)] = 0.0
             u0m = np.array(u_start, dtype=float).copy()
             prev = mask_for(r.active)
             for i, n in enumerate(names):
@@ -569,7 +575,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             problem, iters or settings.lm_iters, soil_init, fulls, fixed, POLISH_FTOL if iters else settings.lm_ftol,
             settings.fit_starts, settings.fit.start_spread, rng, jacobians=True, extra=fresh)
         fold_items, fold_keep = [], []
-        for j, (r, _, _) in enumerate(jobs):
+        for j, (r, *_) in enumerate(jobs):
             for f in fold_masks(r):
                 u0f, reset = fold_start(u[j], masks[j], jac[j], f, u_reset)
                 fold_items.append((r.data.replace(row_mask=jnp.asarray(f)), u0f, masks[j]))
@@ -579,7 +585,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                    if fold_items else [])
         out = []
         f0 = 0  # the first fold of job j in r_folds
-        for j, (r, act, _) in enumerate(jobs):
+        for j, (r, act, *_) in enumerate(jobs):
             n = len(r.ds)
             meas_mask = np.asarray(r.data.mask)[:n].astype(bool)
             held_levels, held_sq, by_q = [], [], [[], [], []]
@@ -628,15 +634,40 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                 break
             log(f"{stage}: {len(jobs)} candidate models x folds in one batch")
             evals = evaluate(jobs)
-            best: dict = {}
+            judged = []
             for (r, e), ev in zip(owners, evals):
-                k = r.rounds[stage]
-                cand = _judge(k, e, ev, r.current, problem, n_obs[id(r)], settings)
+                cand = _judge(r.rounds[stage], e, ev, r.current, problem, n_obs[id(r)], settings)
                 cand.stage = stage
+                judged.append([r, e, cand, ev])
+            # a candidate refused only because some (not all) of its parameters sit on a range limit: refit with those
+            # held at 0, their base-model value (a nested form of the effect, e.g. rim_interface without its adhesion
+            # deficit when the soil has almost no cohesion to tell it), judged by the same tests
+            retry, retry_at = [], []
+            for j, (r, e, cand, ev) in enumerate(judged):
+                own = [i for i, o in enumerate(problem.owner) if o == e and ev["mask"][i] > 0]
+                lim = [i for i in own if problem.space.transforms[i].at_bound(float(ev["u"][i]))]
+                if not cand.accepted and lim and len(lim) < len(own) and cand.identifiable:
+                    retry.append((r, r.active + [e], r.current["u"], r.held | frozenset(lim)))
+                    retry_at.append((j, lim))
+            if retry:
+                log(f"{stage}: {len(retry)} candidates refitted with a parameter on a limit held at 0")
+                for (j, lim), ev2 in zip(retry_at, evaluate(retry)):
+                    r, e, cand, _ = judged[j]
+                    cand2 = _judge(r.rounds[stage], e, ev2, r.current, problem, n_obs[id(r)], settings)
+                    cand2.stage = stage
+                    cand2.held = [names[i] for i in lim]
+                    if cand2.accepted:
+                        judged[j][2:] = [cand2, ev2]
+                    else:
+                        cand.reasons.append(f"with {', '.join(cand2.held)} held at 0: "
+                                            + "; ".join(cand2.reasons))
+            passed: dict = {}
+            for r, e, cand, ev in judged:
                 r.candidates.append(cand)
-                r.round_evals.setdefault((stage, k), {})[e] = (cand, ev)
-                if cand.accepted and (id(r) not in best or cand.cv_gain > best[id(r)][0].cv_gain):
-                    best[id(r)] = (cand, ev)
+                r.round_evals.setdefault((stage, cand.iteration), {})[e] = (cand, ev)
+                if cand.accepted:
+                    passed.setdefault(id(r), []).append((cand, ev))
+            best = {key: _parsimonious(c, settings, log) for key, c in passed.items()}
             polish = []
             for r in active_runs:
                 if r.done:
@@ -644,6 +675,10 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                 if id(r) in best:
                     cand, ev = best[id(r)]
                     r.active = r.active + [cand.name]
+                    if cand.held:
+                        r.held = r.held | frozenset(names.index(n) for n in cand.held)
+                        r.notes.append(f"{cand.name}: {', '.join(cand.held)} held at 0 (the base model's value): on a "
+                                       f"range limit when free, and the effect passes every test without it")
                     r.accepted_rounds.append((stage, cand.iteration, cand.name))
                     r.current = ev
                     polish.append(r)
@@ -814,6 +849,31 @@ def verdict(selected: list, gap_after: float, worst: list, candidates: list, pro
     return out
 
 
+def _parsimonious(passed, s: DiscoverySettings, log=None):
+    """The candidate to accept among those that passed the tests in one round: the best held-out score, unless one
+    with fewer parameters does not score significantly worse (one-sided paired test on the held-out levels,
+    ``s.p_value``; Occam's razor, as in the one-standard-error rule of model selection: Breiman et al. 1984,
+    Hastie et al. 2009 sec. 7.10). Near-degenerate effects (a lug thrust and a weaker bare-rim interface both make
+    a lugged wheel pull more than a smooth one) then resolve to the simpler explanation."""
+    top = max(passed, key=lambda ce: ce[0].cv_gain)
+    k_top = int(top[1]["mask"].sum())
+    simpler = []
+    for cand, ev in passed:
+        if int(ev["mask"].sum()) < k_top:
+            _, p = stats.paired_one_sided(ev["cv_per_level"] - top[1]["cv_per_level"])
+            if not p < s.p_value:
+                simpler.append((cand, ev))
+    if not simpler:
+        return top
+    k_min = min(int(ev["mask"].sum()) for _, ev in simpler)
+    pick = max((ce for ce in simpler if int(ce[1]["mask"].sum()) == k_min), key=lambda ce: ce[0].cv_gain)
+    top[0].reasons.append(f"passed, but {pick[0].name} (held-out gain {pick[0].cv_gain:.1%}) has fewer parameters "
+                          f"and is not significantly worse held out: the simpler one was added")
+    if log is not None:
+        log(f"{pick[0].name} chosen over {top[0].name}: fewer parameters, not significantly worse held out")
+    return pick
+
+
 def _judge(iteration, name, ev, current, problem: _Problem, n_obs, s: DiscoverySettings) -> Candidate:
     reasons = []
     if not (np.all(np.isfinite(ev["fisher"])) and np.isfinite(ev["chi2"]) and np.all(np.isfinite(ev["cv_per_level"]))):
@@ -825,7 +885,7 @@ def _judge(iteration, name, ev, current, problem: _Problem, n_obs, s: DiscoveryS
     gain = 1.0 - ev["cv"] / current["cv"] if current["cv"] > 0 else 0.0
     k_new = int(ev["mask"].sum()) - int(current["mask"].sum())
     dbic = (ev["chi2"] - current["chi2"]) + k_new * math.log(max(n_obs, 2.0))
-    idx = [i for i, o in enumerate(problem.owner) if o == name]
+    idx = [i for i, o in enumerate(problem.owner) if o == name and ev["mask"][i] > 0]  # held ones are at 0
     at_bound = [problem.space.transforms[i].at_bound(float(ev["u"][i])) for i in range(len(problem.owner))]
     # the Laplace covariance needs an interior optimum: parameters on a range limit are held fixed
     free = np.array([i for i in np.flatnonzero(ev["mask"] > 0) if not at_bound[i] or i in idx])
