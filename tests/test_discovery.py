@@ -107,6 +107,50 @@ def test_hidden_effects_are_named_exactly_other_seeds(seed):
     _check_hidden(discover_many(_hidden(seed), load_soil("dry_sand")))
 
 
+@pytest.mark.slow
+def test_near_degenerate_and_undetermined_parameters_resolve_to_the_true_effect():
+    """Two hidden-effect data sets where the plain best-score choice names the wrong effect (extended seed 1):
+    lug thrust (one parameter) is matched as well by a weaker bare-rim interface (two), so the simpler effect must
+    be chosen when the other is not significantly better held out; and rim_interface on a soil of 250 Pa cohesion,
+    where the adhesion deficit changes the rim strength by less than 250 Pa against sigma tan(phi) of kPa: it runs
+    to a range limit, and the effect must be named with that parameter held at 0 rather than refused."""
+    sets = _hidden(1)
+    pick = [CASES.index(("grouser_thrust",)), CASES.index(("rim_interface",))]
+    assert SOILS[(pick[1] + 1) % len(SOILS)] == "hit_lss1" and load_soil("hit_lss1").cohesion == 250.0
+    lug, rim = discover_many([sets[i] for i in pick], load_soil("dry_sand"))
+    assert lug.selected_effects == ["grouser_thrust"], [(c["name"], c["reasons"]) for c in lug.candidates]
+    assert rim.selected_effects == ["rim_interface"], [(c["name"], c["reasons"]) for c in rim.candidates]
+    named = [c for c in rim.candidates if c["name"] == "rim_interface" and c["accepted"]]
+    assert named and named[0]["held"] == ["rim_adhesion_deficit"]
+    assert "rim_adhesion_deficit" not in rim.params_after and "rim_friction_deficit" in rim.params_after
+    assert any("held at 0" in n for n in rim.notes)
+    assert rim.gap_after < rim.gap_before and lug.gap_after < lug.gap_before
+
+
+def test_parsimony_prefers_fewer_parameters_unless_the_richer_effect_is_significantly_better():
+    """_parsimonious: among candidates that passed, the one with fewer parameters is added when the best one is not
+    significantly better on the held-out levels (one-sided paired t-test, p >= 0.05); otherwise the best."""
+    import numpy as np
+
+    from rcast_jax.discovery.workflow import Candidate, DiscoverySettings, _parsimonious
+
+    def cand(name, k, cv):
+        c = Candidate(iteration=1, name=name, cv_score=float(np.mean(cv)), cv_gain=1.0 - float(np.mean(cv)) / 10.0,
+                      p_value=0.0, delta_bic=-50.0, params={}, intervals={}, plausible=True, identifiable=True,
+                      accepted=True, reasons=[])
+        return c, {"mask": np.ones(k), "cv_per_level": np.asarray(cv, dtype=float)}
+
+    rich_cv = np.array([1.0, 1.2, 0.9, 1.1, 1.0, 0.8])
+    noise = np.array([0.3, -0.2, 0.25, -0.3, 0.1, -0.05])   # mean 0.0167: no significant difference
+    rich, close = cand("rich", 9, rich_cv), cand("simple", 8, rich_cv + noise)
+    assert _parsimonious([rich, close], DiscoverySettings())[0].name == "simple"
+    assert any("fewer parameters" in r for r in rich[0].reasons)
+    worse = cand("simple", 8, rich_cv + 1.0 + 0.01 * noise)  # worse at every level: significant
+    assert _parsimonious([cand("rich", 9, rich_cv), worse], DiscoverySettings())[0].name == "rich"
+    same_k = cand("other", 9, rich_cv + noise)                # equal parameter count: the best score wins
+    assert _parsimonious([cand("rich", 9, rich_cv), same_k], DiscoverySettings())[0].name == "rich"
+
+
 def test_a_gap_above_two_noise_units_is_never_left_unsaid():
     """The verdict names what fails and where (quantity, wheel, load, slip; model above or below the data)
     when the held-out gap stays above 2 noise units, and says plainly when the model follows the data."""

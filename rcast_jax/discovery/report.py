@@ -184,10 +184,13 @@ def write(res: DiscoveryResult, ds: WheelDataset, out: Path, meta: dict) -> None
         ("h2", "3. Candidates"),
         ("p", "Each candidate is refitted with the current model and scored on held-out slip levels; accepted "
               "only if the improvement is significant and at least 5 %, BIC drops by more than 10, and its "
-              "parameters are plausible and identifiable."),
+              "parameters are plausible and identifiable; one with some parameters on a range limit is refitted "
+              "with those held at 0 (their base-model value). Of the accepted ones, one with fewer parameters "
+              "that is not significantly worse held out is added before the best."),
         ("table", (["stage", "round", "effect / term", "held-out gain", "p", "dBIC", "parameters", "accepted", "why not"],
                    [[c.get("stage", "registry"), c["iteration"], c["name"], f"{100 * c['cv_gain']:.1f} %", c["p_value"], c["delta_bic"],
-                     ", ".join(f"{k} = {v:.3g}" for k, v in c["params"].items()), "yes" if c["accepted"] else "no",
+                     ", ".join([f"{k} = {v:.3g}" for k, v in c["params"].items()]
+                               + [f"{k} = 0 (held)" for k in c.get("held", [])]), "yes" if c["accepted"] else "no",
                      "; ".join(c["reasons"])] for c in res.candidates])),
         ("img", figs["ranking"]),
         ("h2", "4. Data and model, before and after"),
