@@ -15,8 +15,13 @@ e. a candidate is accepted only if (1) its held-out improvement is significant (
    over the held-out levels, p < ``p_value``) and at least ``min_gain`` relative, (2) BIC drops by more than
    ``bic_drop``, (3) its parameters are physically plausible (inside their ranges, not on a limit) and
    identifiable (a finite standard error and a variance inflation below 1e4, i.e. not a combination of the
-   other free parameters; the 95 % intervals are reported);
-   the best accepted candidate is added and the loop repeats until nothing more is accepted;
+   other free parameters; the 95 % intervals are reported); a candidate refused only because some (not all)
+   of its parameters sit on a limit is refitted with those held at 0 (their base-model value) and judged
+   again, and is named with them held if it passes;
+   of the accepted candidates the best is added, unless one with fewer parameters is not significantly worse
+   held out (the same paired test): then the simpler (:func:`_parsimonious`); the loop repeats until nothing
+   more is accepted. Candidate fits start from the current optimum (plus ``fit_starts - 1`` spread starts and
+   ``fresh_starts`` from the base fit's start points, where asked for);
 f. where the named effects leave a held-out gap above ``propose_above``, a **proposal**: correction terms
    (:mod:`rcast_jax.terramechanics.terms`, stress-level changes as functions of slip, sinkage, lug density and
    arc position) selected the same way and by the same tests, reported as an unnamed hypothesis with its
