@@ -82,3 +82,20 @@ def test_next_measurement_options_are_checked():
                               ("1.5", "--next-slips", -1.0, 1.0)):
         with pytest.raises(ConfigError, match=opt):
             _numbers(text, opt, lo, hi)
+
+
+def test_start_options_out_of_range_name_the_option(tmp_path, capsys):
+    """--fit-starts < 1 and --fresh-starts < 0: exit code 2 and an error naming the option and its range, before
+    any fit runs."""
+    from rcast_jax.cli.main import main as rcast
+    from rcast_jax.fitting import synthetic
+    from rcast_jax.terramechanics import load_soil, make_wheel
+    from rcast_jax.wheeldata import write_csv
+
+    ds = synthetic.make_dataset(load_soil("dry_sand"), [("smooth", make_wheel(0.1, 0.06))], [30.0], [0.2, 0.5],
+                                trials=2, seed=0)
+    csv = write_csv(tmp_path / "d.csv", ds)
+    for opt, val, rng in (("--fit-starts", "0", ">= 1"), ("--fresh-starts", "-1", ">= 0")):
+        assert rcast(["discover", str(csv), "--soil-init", "dry_sand", opt, val, "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert opt in err and rng in err, err
