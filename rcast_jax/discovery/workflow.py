@@ -15,9 +15,9 @@ e. a candidate is accepted only if (1) its held-out improvement is significant (
    over the held-out levels, p < ``p_value``) and at least ``min_gain`` relative, (2) BIC drops by more than
    ``bic_drop``, (3) its parameters are physically plausible (inside their ranges, not on a limit) and
    identifiable (a finite standard error and a variance inflation below 1e4, i.e. not a combination of the
-   other free parameters; the 95 % intervals are reported); a candidate refused only because some (not all)
-   of its parameters sit on a limit is refitted with those held at 0 (their base-model value) and judged
-   again, and is named with them held if it passes;
+   other free parameters; the 95 % intervals are reported); a refused candidate with some (not all) of its
+   parameters on a limit is refitted with those held at 0 (their base-model value) and judged again, and is
+   named with them held if it passes;
    of the accepted candidates the best is added, unless one with fewer parameters is not significantly worse
    held out (the same paired test): then the simpler (:func:`_parsimonious`); the loop repeats until nothing
    more is accepted. Candidate fits start from the current optimum (plus ``fit_starts - 1`` spread starts and
@@ -269,22 +269,24 @@ def _run_best_of(problem, iters, base, items, fixed, ftol, starts: int, spread: 
     array (m, parameters) of further starts (fresh starts). ``starts = 1`` and no extra: exactly _run_chunks."""
     if not items or (starts <= 1 and not (extra is not None and any(len(e) for e in extra))):
         return _run_chunks(problem, iters, base, items, fixed, jacobians=jacobians, ftol=ftol)
-    many, owner = [], []
+    many, first = [], []  # every item's starts are contiguous in ``many``, from index first[k]
     for k, (data, u0, m) in enumerate(items):
-        move = np.asarray(m) > 0
-        if keep is not None:
-            move = move & ~np.asarray(keep[k], dtype=bool)
-        offsets = rng.standard_normal((max(starts, 1), len(u0))) * spread * move if starts > 1 else np.zeros((1, len(u0)))
-        offsets[0] = 0.0
+        offsets = np.zeros((1, len(u0)))
+        if starts > 1:
+            move = np.asarray(m) > 0
+            if keep is not None:
+                move = move & ~np.asarray(keep[k], dtype=bool)
+            offsets = rng.standard_normal((starts, len(u0))) * spread * move
+            offsets[0] = 0.0
         us = [np.asarray(u0, dtype=float) + o for o in offsets]
         if extra is not None:
             us += [np.asarray(e, dtype=float) for e in extra[k]]
+        first.append(len(many))
         many.extend((data, u, m) for u in us)
-        owner += [k] * len(us)
     out = _run_chunks(problem, iters, base, many, fixed, jacobians=jacobians, ftol=ftol)
     chi2 = np.where(np.isfinite(out[1]), out[1], np.inf)
-    owner = np.asarray(owner)
-    pick = np.array([np.flatnonzero(owner == k)[np.argmin(chi2[owner == k])] for k in range(len(items))])
+    bounds = first + [len(many)]
+    pick = np.array([a + int(np.argmin(chi2[a:b])) for a, b in zip(bounds[:-1], bounds[1:])])
     return tuple(x[pick] for x in out)
 
 
@@ -506,24 +508,19 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                                    for n in base_space.names})
     log(f"fitting the base model to {len(runs)} data set(s)")
     n_starts = settings.fit.starts
-    starts = np.asarray(engine.start_points(base_space, u0, settings.fit))
-    items = []
-    for r in runs:
-        for su in starts:
-            u = np.array([su[base_space.names.index(n)] if n in base_space.names else
-                          problem.space.transforms[i].inverse(effect_defaults[n]) for i, n in enumerate(names)])
-            items.append((r.data, u, mask_for(r.active)))
+    # the start points as full parameter vectors (effect parameters at their theory defaults); the first
+    # fresh_starts of them (the same seed: the base's own first) are also the candidates' fresh starts
+    pts = np.asarray(engine.start_points(base_space, u0, dataclasses.replace(
+        settings.fit, starts=max(n_starts, settings.fresh_starts))))
+    start_full = [np.array([su[base_space.names.index(n)] if n in base_space.names else
+                            problem.space.transforms[i].inverse(effect_defaults[n]) for i, n in enumerate(names)])
+                  for su in pts]
+    fresh_u = start_full[: settings.fresh_starts]
+    items = [(r.data, u, mask_for(r.active)) for r in runs for u in start_full[:n_starts]]
     u_fit, chi2_fit, *_ = _run_chunks(problem, settings.polish_iters, soil_init, items, fixed)
     chi2_fit = np.where(np.isfinite(chi2_fit), chi2_fit, np.inf).reshape(len(runs), n_starts)
     u_base = [u_fit[k * n_starts + int(np.argmin(chi2_fit[k]))] for k in range(len(runs))]
     log(f"base fit done ({time.time() - t0:.1f} s)")
-    # fresh starts of candidate fits (settings.fresh_starts): the base fit's start points (the same seed, so the
-    # first ones are the base's own), effect parameters at their theory defaults
-    fresh_pts = np.asarray(engine.start_points(base_space, u0, dataclasses.replace(
-        settings.fit, starts=max(1, settings.fresh_starts))))
-    fresh_u = [np.array([su[base_space.names.index(n)] if n in base_space.names else
-                         problem.space.transforms[i].inverse(effect_defaults[n]) for i, n in enumerate(names)])
-               for su in fresh_pts]
     start_u = []
     for r, u in zip(runs, u_base):
         start_u.append(u)
@@ -572,8 +569,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                     u0m[i] = t.inverse(float(soil_init.get(n)))
             fulls.append((r.data, u0m, m))  # all rows: row_mask of the data itself (padding rows 0)
             masks.append(m)
-            fresh.append([np.where(m > 0, fu, u0m) for fu in fresh_u[: settings.fresh_starts]]
-                         if iters is None else [])
+            fresh.append([np.where(m > 0, fu, u0m) for fu in fresh_u] if iters is None else [])
         # two passes: every model on all its training rows first, then its folds warm-started from that optimum
         # (a fold drops a sixth of the levels: its optimum is a few LM steps away, not a whole refit)
         u, chi2, fisher, done, r_full, y_all, jac = _run_best_of(
@@ -644,9 +640,9 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                 cand = _judge(r.rounds[stage], e, ev, r.current, problem, n_obs[id(r)], settings)
                 cand.stage = stage
                 judged.append([r, e, cand, ev])
-            # a candidate refused only because some (not all) of its parameters sit on a range limit: refit with those
-            # held at 0, their base-model value (a nested form of the effect, e.g. rim_interface without its adhesion
-            # deficit when the soil has almost no cohesion to tell it), judged by the same tests
+            # a refused (identifiable) candidate with some, not all, of its parameters on a range limit: refit with
+            # those held at 0, their base-model value (a nested form of the effect, e.g. rim_interface without its
+            # adhesion deficit when the soil has almost no cohesion to tell it), judged by the same tests
             retry, retry_at = [], []
             for j, (r, e, cand, ev) in enumerate(judged):
                 own = [i for i, o in enumerate(problem.owner) if o == e and ev["mask"][i] > 0]
