@@ -487,6 +487,68 @@ def test_lug_excavation_steady_state_sinks_by_the_trench_depth(s):
     assert float(g) == pytest.approx(dz / 0.7, rel=1e-8)
 
 
+def ref_skid_excavation_share(soil, r, h, s, c3, k_x):
+    """skid_excavation's documented share of the sinkage, evaluated here: a = min(k_x m_w |s|, 0.95) for s < 0, 0
+    otherwise, m_w = 1 - exp(-max(-j_e, 0)/K) at the sinkage h (skid_wedge's equation, ``ref_skid_wedge``)."""
+    if s >= 0.0:
+        return 0.0
+    _, m = ref_skid_wedge(soil, r, 0.06, h, s, c3, 1.0)  # the width does not enter m_w
+    return min(k_x * m * -s, 0.95)
+
+
+@pytest.mark.parametrize("name,h,s,c3,k_x,a_range", [("cmu_sand", 0.03, -0.5, 0.6, 0.7, (0.2, 0.35)),
+                                                      ("dry_sand", 0.02, -0.2, 0.0, 1.0, (0.01, 0.2)),
+                                                      ("lete_sand", 0.04, -1.0, 0.3, 0.6, (0.599, 0.6)),
+                                                      ("cmu_sand", 0.045, -1.0, 0.3, 1.5, (0.95, 0.95)),
+                                                      ("clay", 0.03, -0.05, 0.0, 1.0, (0.0, 0.0)),
+                                                      ("dry_sand", 0.02, 0.4, 0.3, 1.0, (0.0, 0.0))])
+def test_skid_excavation_matches_independent_quadrature(name, h, s, c3, k_x, a_range):
+    """skid_excavation: at sinkage h the stresses act on the soil below a trench a h deep, i.e. the independent
+    quadrature at the compaction sinkage (1 - a) h with a from the documented equation (partly mobilised at small
+    skid, k_x for a locked wheel, the 0.95 cap, none where the rim does not slide forward at the exit, none in
+    driving); the reported sinkage stays h."""
+    soil = load_soil(name).set(skid_excavation_coefficient=jnp.asarray(k_x), theta_r_c3=jnp.asarray(c3))
+    r, b = 0.1, 0.06
+    wheel = make_wheel(r, b)
+    effects = ("rear_region",) if c3 > 0 else ()
+    f = forces_at_slip(soil, wheel, h, s, spec=ModelSpec(effects=effects + ("skid_excavation",)))
+    a = ref_skid_excavation_share(soil, r, h, s, c3, k_x)
+    assert a_range[0] <= a <= a_range[1], a
+    fz, fx, tq = ref_integrals(soil, r, b, h * (1.0 - a), s, c3=c3)
+    assert float(f.vertical_force) == pytest.approx(fz, rel=QUAD_REL)
+    assert float(f.drawbar_pull) == pytest.approx(fx, abs=QUAD_REL * abs(fz))
+    assert float(f.torque) == pytest.approx(tq, abs=QUAD_REL * abs(fz) * r)
+    assert float(f.sinkage) == pytest.approx(h, rel=1e-12)
+
+
+@pytest.mark.parametrize("s", [-0.3, -0.7, -1.0])
+def test_skid_excavation_steady_state_balances_the_load_below_its_trench(s):
+    """The steady state with skid_excavation sinks deeper than the base model under the same load, and at its
+    sinkage h the independent quadrature at (1 - a(h)) h (a by hand) carries the load and gives its drawbar pull
+    and torque; its derivative with respect to k_x matches central differences; in driving nothing changes."""
+    soil = load_soil("cmu_sand").set(skid_excavation_coefficient=jnp.asarray(0.6), theta_r_c3=jnp.asarray(0.5))
+    r, b = 0.058, 0.05
+    wheel = make_wheel(r, b)
+    spec = ModelSpec(effects=("rear_region", "skid_excavation"))
+    base = steady_state(soil, wheel, 22.0, s, spec=ModelSpec(effects=("rear_region",)))
+    on = steady_state(soil, wheel, 22.0, s, spec=spec)
+    h = float(on.sinkage)
+    assert h > 1.1 * float(base.sinkage)
+    a = ref_skid_excavation_share(soil, r, h, s, 0.5, 0.6)
+    fz, fx, tq = ref_integrals(soil, r, b, h * (1.0 - a), s, c3=0.5)
+    assert fz == pytest.approx(22.0, rel=QUAD_REL)
+    assert float(on.drawbar_pull) == pytest.approx(fx, abs=QUAD_REL * 22.0)
+    assert float(on.torque) == pytest.approx(tq, abs=QUAD_REL * 22.0 * r)
+    sink = lambda k: steady_state(soil.set(skid_excavation_coefficient=k), wheel, 22.0, s, spec=spec).sinkage  # noqa: E731
+    g = float(jax.grad(sink)(jnp.asarray(0.6)))
+    e = 1e-5
+    fd = (float(sink(jnp.asarray(0.6 + e))) - float(sink(jnp.asarray(0.6 - e)))) / (2 * e)
+    assert g == pytest.approx(fd, rel=1e-5)
+    drive_on, drive_off = steady_state(soil, wheel, 22.0, 0.4, spec=spec), steady_state(
+        soil, wheel, 22.0, 0.4, spec=ModelSpec(effects=("rear_region",)))
+    assert float(drive_on.sinkage) == float(drive_off.sinkage)
+
+
 @pytest.mark.parametrize("effect", effect_names())
 def test_every_effect_changes_the_result_and_vanishes_with_its_parameter(effect):
     """Each effect changes the steady state in driving or in skid (skid_wedge acts in skid only), and with its

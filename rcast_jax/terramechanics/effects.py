@@ -18,6 +18,8 @@ default, physical range, unit) and source. An effect acts through up to three ho
 * ``shear_modulus(K, s, p) -> K``              (Janosi-Hanamoto shear modulus)
 * ``excavation(s, phi, wheel, p) -> dz``       (depth of the trench the wheel digs under itself [m]: the stresses
   act on the soil below it, the sinkage h counts from the undisturbed surface)
+* ``trench_fraction(geo, p) -> a``            (a trench that scales with the sinkage: dz = a h, ``geo`` the
+  :class:`TrenchGeometry` of the wheel at its sinkage h below the undisturbed surface; a in [0, 1))
 
 ``p`` maps the effect's parameter names to values (taken from the soil). A new effect is one new
 entry here; the fitting and discovery layers iterate over the registry.
@@ -48,6 +50,21 @@ class EffectParam:
 
 
 @dataclasses.dataclass(frozen=True)
+class TrenchGeometry:
+    """What a ``trench_fraction`` hook reads: the wheel at its sinkage h below the undisturbed surface (not the
+    compaction sinkage), its entry and exit angles there (theta_r from the enabled arc hooks), kappa = v/(r w)
+    (1/(1 + s) in skid, clamped) and the shear modulus K after the enabled shear-modulus hooks."""
+
+    radius: object
+    sinkage: object
+    theta_f: object
+    theta_r: object
+    kappa: object
+    shear_modulus: object
+    slip: object
+
+
+@dataclasses.dataclass(frozen=True)
 class Effect:
     name: str
     summary: str
@@ -62,6 +79,7 @@ class Effect:
     stress_scale: Callable | None = None   # (theta, theta_f, theta_m, s, h, wheel, p) -> (f_sigma, f_tau)
     shear_modulus: Callable | None = None  # (K, s, p) -> K
     excavation: Callable | None = None     # (s, phi, wheel, p) -> trench depth dz [m]
+    trench_fraction: Callable | None = None  # (geo, p) -> a: a trench dz = a h proportional to the sinkage h
     uses_lugs: bool = False  # its force hook reads the lug quadrature (theta_g, weights_g, shear_mobilisation_g)
 
     @property
@@ -357,9 +375,58 @@ LUG_EXCAVATION = Effect(
     excavation=_lug_excavation,
 )
 
+# -------------------------------------------------------------------------------------- skid_excavation
+SKID_EXCAVATION_CAP = 0.95  # a <= 0.95: the trench floor stays at least 5 % of the sinkage below the rim
+
+
+def skid_excavation_fraction(radius, theta_f, theta_r, kappa, shear_modulus, slip, coefficient):
+    """a = min(k_x m_w |s|, 0.95) for s < 0, 0 for s >= 0: the share of its sinkage h that a braked wheel digs
+    away by dragging the soil beneath it forward (dz = a h).
+
+    Kinematics, as lug_excavation's in driving: in skid (s = (r w - v)/v < 0) the rim's lowest point moves forward
+    over the ground at -s v; the soil it drags along (soil on soil: the reversed shear of a braked rim, see
+    rim_interface) is the forward-flow zone between the rim and the undisturbed soil below, a layer of depth of the
+    order of the sinkage h, mobilised as the reversed shear at the exit, m_w = 1 - exp(-max(-j_e, 0)/K) (as in
+    skid_wedge: 0 in driving and at s = 0, -> 1 for a locked wheel). Per unit of travel the wheel pushes
+    k_x m_w |s| h of soil from its path into the bow wave ahead, which lowers its path by dz = k_x m_w |s| h
+    (k_x = 1: a layer of depth h wholly dragged at the rim's speed)."""
+    m = skid_wedge_mobilisation(radius, theta_f, theta_r, kappa, shear_modulus)
+    a = coefficient * m * jnp.maximum(-slip, 0.0)
+    return jnp.minimum(a, SKID_EXCAVATION_CAP)
+
+
+def _skid_excavation(geo, p):
+    return skid_excavation_fraction(geo.radius, geo.theta_f, geo.theta_r, geo.kappa, geo.shear_modulus, geo.slip,
+                                    p["skid_excavation_coefficient"])
+
+
+SKID_EXCAVATION = Effect(
+    name="skid_excavation",
+    summary="a braked (skidding) wheel drags the soil beneath it forward into the bow wave and sinks into the "
+            "trench it leaves (slip sinkage in skid; none in driving)",
+    equation="dz = a h, a = min(k_x m_w |s|, 0.95) for s < 0 (a = 0 for s >= 0), m_w = 1 - exp(-max(-j_e, 0)/K), "
+             "j_e = r [(theta_f - theta_r) - kappa (sin theta_f - sin theta_r)] (skid_wedge's mobilisation of the "
+             "reversed shear, at the sinkage h below the undisturbed surface), kappa = 1/(1 + s): the rim's lowest "
+             "point moves forward over the ground at |s| v and drags the forward-flow zone, a layer of depth ~h, "
+             "forward; per unit travel k_x m_w |s| h of soil leaves the wheel's path for the bow wave. Every stress "
+             "acts on the soil below the trench floor (the forces are those at the compaction sinkage h - dz), the "
+             "sinkage h counts from the undisturbed surface (reported and measured), as in lug_excavation",
+    source="soil flow beneath towed and braked rigid wheels: a forward-flow zone ahead of and beneath the wheel "
+           "that grows with skid, the whole contact for a locked wheel (Wong, J. Agric. Eng. Res. 12(4):257-269 "
+           "(1967); Wong & Reece, J. Terramechanics 4(2):7-25 (1967); Wong, Theory of Ground Vehicles, 4th ed. "
+           "(2008), ch. 2); slip sinkage as soil carried away by the slipping wheel: Lyasko, J. Terramechanics "
+           "47(1):21-31 (2010); sinkage that grows with |s| in skid on both wheels: CMU 3d-terramechanics data "
+           "(../shared/data/cmu-3d-terramechanics). The transport per unit travel, k_x m_w |s| h, is derived here "
+           "(lug_excavation's kinematics with the skid kinematics and skid_wedge's mobilisation)",
+    params=(EffectParam("skid_excavation_coefficient", 0.5, 0.0, 1.5, "-",
+                        "k_x: depth of the dragged layer over the sinkage (1: a layer of depth h dragged at the rim's "
+                        "speed); no published value"),),
+    trench_fraction=_skid_excavation,
+)
+
 _REGISTRY: dict[str, Effect] = {e.name: e for e in (SLIP_SINKAGE, GROUSER_THRUST, BULLDOZING, REAR_REGION,
                                                     STRESS_PEAK_SHIFT, LUG_TIP_SHEAR, RIM_INTERFACE, SKID_WEDGE,
-                                                    LUG_EXCAVATION)}
+                                                    LUG_EXCAVATION, SKID_EXCAVATION)}
 
 
 def registry() -> dict[str, Effect]:

@@ -169,7 +169,8 @@ def slip_ratio(v, r_omega):
 
 
 def excavation_depth(soil: Soil, wheel: Wheel, slip, spec: ModelSpec = ModelSpec()):
-    """Depth [m] of the trench the enabled effects dig under the wheel at slip ``s`` (0 without such effects)."""
+    """Depth [m] of the trench the enabled ``excavation`` hooks dig under the wheel at slip ``s`` (0 without such
+    effects); a ``trench_fraction`` trench (dz = a h) depends on the sinkage and is added in :func:`forces_at_slip`."""
     p = _effect_param_view(soil)
     dz = jnp.zeros_like(jnp.asarray(slip, dtype=jnp.result_type(slip, wheel.radius)))
     for e in (effects_lib.get(n) for n in spec.effects):
@@ -188,7 +189,24 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     # must differ from 1, or d acos/dh is infinite and 0 * inf poisons the gradient of the masked branch)
     h_min = jnp.maximum(_H_EPS, 16.0 * jnp.finfo(jnp.result_type(r, sinkage)).eps * r)
     s = jnp.clip(slip, -1.0, 1.0)
+    kappa = jnp.where(s >= 0.0, 1.0 - s, 1.0 / jnp.maximum(1.0 + s, _SKID_EPS))
+    k_shear = soil.shear_modulus
+    for e in enabled:
+        if e.shear_modulus is not None:
+            k_shear = e.shear_modulus(k_shear, s, p)
     dz = excavation_depth(soil, wheel, s, spec)  # the trench the wheel digs (lug_excavation): stresses act below it
+    fractions = [e.trench_fraction for e in enabled if e.trench_fraction is not None]
+    if fractions:  # a trench that scales with the sinkage (skid_excavation), read at the sinkage h itself
+        h_t = jnp.clip(sinkage, h_min, r)
+        th_f_t = jnp.arccos(1.0 - h_t / r)
+        th_m_t, th_r_t = soil.theta_m_c1 * th_f_t, jnp.zeros_like(th_f_t)
+        for e in enabled:
+            if e.arc is not None:
+                th_m_t, th_r_t = e.arc(th_f_t, th_m_t, th_r_t, s, p)
+        geo = effects_lib.TrenchGeometry(radius=r, sinkage=h_t, theta_f=th_f_t,
+                                         theta_r=jnp.clip(th_r_t, -0.5 * jnp.pi, 0.0), kappa=kappa,
+                                         shear_modulus=k_shear, slip=s)
+        dz = dz + sum(f(geo, p) for f in fractions) * jnp.maximum(sinkage, 0.0)
     h_c = sinkage - dz                             # compaction sinkage
     contact = h_c > h_min
     h = jnp.where(contact, jnp.minimum(h_c, r), h_min)
@@ -206,7 +224,6 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     theta_r = jnp.clip(theta_r, -0.5 * jnp.pi, 0.0)
     theta_m = jnp.clip(theta_m, theta_r, theta_f)
 
-    kappa = jnp.where(s >= 0.0, 1.0 - s, 1.0 / jnp.maximum(1.0 + s, _SKID_EPS))
     # the lug quadrature only where an enabled effect reads it (grouser_thrust): a smooth wheel with bulldozing
     # alone does not pay for it
     lugs = any(e.uses_lugs for e in enabled)
@@ -238,11 +255,6 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
         if e.stress_scale is not None:
             f_s, f_t = e.stress_scale(theta, theta_f, theta_m, s, h, wheel, p)
             sigma, f_tau = sigma * f_s, f_tau * f_t
-    k_shear = soil.shear_modulus
-    for e in enabled:
-        if e.shear_modulus is not None:
-            k_shear = e.shear_modulus(k_shear, s, p)
-
     r_s = r  # shear-surface radius (the rim; effects may move it, e.g. to the lug tips)
     for e in enabled:
         if e.shear_radius is not None:
