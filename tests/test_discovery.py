@@ -15,7 +15,7 @@ from rcast_jax.wheeldata import write_csv
 from tests import alt_models
 
 WHEELS = [("smooth", make_wheel(0.1, 0.06)), ("g12", make_wheel(0.1, 0.06, 12, 0.008))]
-LOADS, SLIPS = [30.0, 70.0], [-0.4, 0.1, 0.25, 0.45, 0.7]
+LOADS, SLIPS = [30.0, 70.0], [-0.8, -0.4, 0.1, 0.25, 0.45, 0.7]
 SOILS = ("lete_sand", "hit_lss1", "dry_sand")
 CASES = [(e,) for e in effect_names()] + [(), ("slip_sinkage", "bulldozing")]
 

@@ -32,6 +32,10 @@ def register(sub) -> None:
                    help="more starts of every candidate fit from the base fit's start points (the initial soil and "
                         "its spread, effect parameters at their theory values): an added effect can move the soil "
                         "to another optimum that no step from the current model reaches")
+    p.add_argument("--branches", type=int, default=1,
+                   help="search paths at most (1: plain forward selection); where several candidates pass in one "
+                        "round, the others start paths of their own, and one replaces the main path only if its "
+                        "named model is significantly better held out")
     p.add_argument("--seed", type=int, default=0, help="seed of the base fit's starts and of --fit-starts")
     p.add_argument("--out", required=True)
     p.set_defaults(func=run)
@@ -57,9 +61,11 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("<command line>", "--fit-starts", f"= {args.fit_starts} is out of range", ">= 1")
     if args.fresh_starts < 0:
         raise ConfigError("<command line>", "--fresh-starts", f"= {args.fresh_starts} is out of range", ">= 0")
+    if not 1 <= args.branches <= 8:
+        raise ConfigError("<command line>", "--branches", f"= {args.branches} is out of range", "1 to 8")
     settings = DiscoverySettings(cv_by=args.cv_by, exclude_effects=excl, proposals=not args.no_proposals,
                                  fit_starts=args.fit_starts, fresh_starts=args.fresh_starts,
-                                 hold=tuple(hold.items()),
+                                 branches=args.branches, hold=tuple(hold.items()),
                                  fit=FitSettings(starts=4, seed=args.seed),
                                  next_loads=_numbers(args.next_loads, "--next-loads", 0.0, None),
                                  next_slips=_numbers(args.next_slips, "--next-slips", -1.0, 1.0),

@@ -20,7 +20,10 @@ e. a candidate is accepted only if (1) its held-out improvement is significant (
    named with them held if it passes;
    of the accepted candidates the best is added, unless one with fewer parameters is not significantly worse
    held out (the same paired test): then the simpler (:func:`_parsimonious`); the loop repeats until nothing
-   more is accepted. Candidate fits start from the current optimum (plus ``fit_starts - 1`` spread starts and
+   more is accepted. Forward selection is greedy: with ``branches`` > 1, the other candidates that passed in a
+   round start search paths of their own (up to ``branches`` per data set), each continued by the same rules; a
+   path replaces the main one only if its named model is significantly better held out (the paired test), and
+   every path's effects and gap are noted. Candidate fits start from the current optimum (plus ``fit_starts - 1`` spread starts and
    ``fresh_starts`` from the base fit's start points, where asked for);
 f. where the named effects leave a held-out gap above ``propose_above``, a **proposal**: correction terms
    (:mod:`rcast_jax.terramechanics.terms`, stress-level changes as functions of slip, sinkage, lug density and
@@ -104,6 +107,11 @@ class DiscoverySettings:
     #                                first fresh_starts of the base fit's start points (the initial soil and its
     #                                spread), effect parameters at their theory defaults; an added effect can move
     #                                the soil to another basin that no small step from the warm start reaches
+    branches: int = 1              # search paths per data set at most (1: plain forward selection). Where several
+    #                                candidates pass in one round, the others than the one added start paths of
+    #                                their own (best held-out gain first) until there are this many; each path
+    #                                goes on by the same rules, and another path replaces the main one only if its
+    #                                named model is significantly better held out (the paired test, p_value)
 
 
 def _all_effect_params():
@@ -467,6 +475,42 @@ class _Run:
     proposal: dict | None = None        # the unnamed hypothesis (correction terms), if one was found
     hypotheses: list = dataclasses.field(default_factory=list)   # rival explanations and their scores
     next_measurement: dict | None = None
+    family: int = 0                     # the data set (index) this search path belongs to
+    path: int = 0                       # 0: the main forward-selection path; > 0: a branch (DiscoverySettings.branches)
+
+
+def _branch(r: _Run, path: int) -> _Run:
+    """A copy of a run's state that a search path can extend on its own (lists and dicts copied)."""
+    return dataclasses.replace(r, notes=list(r.notes), active=list(r.active), candidates=list(r.candidates),
+                               rounds=dict(r.rounds), round_evals=dict(r.round_evals),
+                               accepted_rounds=list(r.accepted_rounds), path=path)
+
+
+def _pick_paths(runs: list, settings: DiscoverySettings, log) -> list:
+    """One run per data set out of its search paths: the main path unless another one's named model is
+    significantly better held out (one-sided paired test over the held-out levels); every path is noted."""
+    out = []
+    for fam in sorted({r.family for r in runs}):
+        paths = sorted((r for r in runs if r.family == fam), key=lambda r: r.path)
+        main = paths[0]
+        pick = main
+        if len(paths) > 1:
+            best = min(paths, key=lambda r: r.current["cv"])
+            if best is not main:
+                _, p = stats.paired_one_sided(main.current["cv_per_level"] - best.current["cv_per_level"])
+                if p < settings.p_value:
+                    pick = best
+            lines = []
+            for r in paths:
+                added = [n for n in r.active if n not in r.base_effects]
+                lines.append(f"path {r.path} ({' -> '.join(added) or 'nothing'}): held-out gap "
+                             f"{math.sqrt(r.current['cv']):.2f}" + (" (chosen)" if r is pick else ""))
+            note = ("search paths (several candidates passed in one round; another path replaces the main one only if "
+                    "significantly better held out): " + "; ".join(lines))
+            pick.notes.append(note)
+            log(note)
+        out.append(pick)
+    return out
 
 
 def discover(ds: WheelDataset, soil_init: Soil, base_effects=(), settings: DiscoverySettings = DiscoverySettings(),
@@ -510,7 +554,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
     for ds, fd, (_, lv, notes) in zip(datasets, padded, prepared):
         folds = _folds(ds, lv, settings.cv_by, settings.max_folds)
         runs.append(_Run(ds=ds, data=distinct(fd, n_cond), levels=lv, folds=folds, notes=list(notes),
-                         active=list(base_effects), base_effects=base_effects))
+                         active=list(base_effects), base_effects=base_effects, family=len(runs)))
 
     # b. base fits: multi-start Levenberg-Marquardt (starts spread around the initial soil; the best chi^2 wins),
     #    all data sets and starts in one batch, in the same compiled program as every later fit
@@ -680,6 +724,23 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                 if cand.accepted:
                     passed.setdefault(id(r), []).append((cand, ev))
             best = {key: _parsimonious(c, settings, log) for key, c in passed.items()}
+            # other candidates that passed start search paths of their own (DiscoverySettings.branches)
+            branches = []
+            if stage == "registry" and settings.branches > 1:
+                for r in list(active_runs):
+                    if r.done or id(r) not in best:
+                        continue
+                    others = sorted((ce for ce in passed[id(r)] if ce[0].name != best[id(r)][0].name),
+                                    key=lambda ce: -ce[0].cv_gain)
+                    for ce in others:
+                        n_paths = sum(1 for q in active_runs + branches if q.family == r.family)
+                        if n_paths >= settings.branches:
+                            break
+                        b = _branch(r, n_paths)
+                        best[id(b)] = ce
+                        branches.append(b)
+                        log(f"search path {b.path}: {ce[0].name} instead of {best[id(r)][0].name}")
+            active_runs.extend(branches)
             polish = []
             for r in active_runs:
                 if r.done:
@@ -705,8 +766,9 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             if progress is not None and stage == "registry":
                 progress(max(r.rounds.get(stage, 0) for r in active_runs), len(pool))
 
-    # d./e. the registry's named effects, one at a time
+    # d./e. the registry's named effects, one at a time (with DiscoverySettings.branches > 1, along several paths)
     stepwise(runs, registry_pool, "registry", len(registry_pool))
+    runs = _pick_paths(runs, settings, log)
     for r in runs:
         r.named = dict(r.current)
         r.named_active = list(r.active)
