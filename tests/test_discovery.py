@@ -4,6 +4,7 @@ All data sets of a test go through one batched discovery."""
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -262,3 +263,20 @@ def test_a_fold_does_not_inherit_a_parameter_only_its_held_out_rows_inform():
     out, reset = fold_start(u_full, mask, jac.reshape(rows * q, 3), np.array([0.0, 0.0, 1.0, 1.0]), u_reset)
     np.testing.assert_array_equal(out, u_full)
     assert not reset.any()
+
+
+@pytest.mark.slow
+def test_search_paths_end_at_the_true_pair_and_are_noted():
+    """``branches``: where several candidates pass in the first round (both hidden effects, slip_sinkage +
+    bulldozing, among them), those not added start paths of their own (3 paths at most); the true pair is still
+    named (the main path, or a path significantly better held out), and every path is noted with its effects and
+    held-out gap."""
+    from rcast_jax.discovery import DiscoverySettings
+    pair = _hidden(0)[CASES.index(("slip_sinkage", "bulldozing"))]
+    r, = discover_many([pair], load_soil("dry_sand"), settings=DiscoverySettings(branches=3))
+    assert set(r.selected_effects) == {"slip_sinkage", "bulldozing"}
+    first = [c["name"] for c in r.candidates if c["iteration"] == 1 and c["accepted"]]
+    assert {"slip_sinkage", "bulldozing"} <= set(first), first
+    note = [n for n in r.notes if n.startswith("search paths")]
+    assert len(note) == 1 and len(re.findall(r"path \d \(", note[0])) == min(len(first), 3) and "(chosen)" in note[0], note
+    assert "path 0 (" + " -> ".join(r.selected_effects) + ")" in note[0]

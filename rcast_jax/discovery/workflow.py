@@ -738,6 +738,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                             break
                         b = _branch(r, n_paths)
                         best[id(b)] = ce
+                        n_obs[id(b)] = n_obs[id(r)]
                         branches.append(b)
                         log(f"search path {b.path}: {ce[0].name} instead of {best[id(r)][0].name}")
             active_runs.extend(branches)
