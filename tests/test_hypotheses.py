@@ -87,7 +87,7 @@ def test_next_measurement_options_are_checked():
 
 
 def test_start_options_out_of_range_name_the_option(tmp_path, capsys):
-    """--fit-starts < 1 and --fresh-starts < 0: exit code 2 and an error naming the option and its range, before
+    """--fit-starts < 1, --fresh-starts < 0 and --branches outside 1-8: exit code 2 and an error naming the option and its range, before
     any fit runs."""
     from rcast_jax.cli.main import main as rcast
     from rcast_jax.fitting import synthetic
@@ -97,7 +97,8 @@ def test_start_options_out_of_range_name_the_option(tmp_path, capsys):
     ds = synthetic.make_dataset(load_soil("dry_sand"), [("smooth", make_wheel(0.1, 0.06))], [30.0], [0.2, 0.5],
                                 trials=2, seed=0)
     csv = write_csv(tmp_path / "d.csv", ds)
-    for opt, val, rng in (("--fit-starts", "0", ">= 1"), ("--fresh-starts", "-1", ">= 0")):
+    for opt, val, rng in (("--fit-starts", "0", ">= 1"), ("--fresh-starts", "-1", ">= 0"), ("--branches", "0", "1 to 8"),
+                          ("--branches", "9", "1 to 8")):
         assert rcast(["discover", str(csv), "--soil-init", "dry_sand", opt, val, "--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err
         assert opt in err and rng in err, err
