@@ -667,7 +667,8 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
 
     for r, ev in zip(runs, evaluate([(r, r.active, u) for r, u in zip(runs, start_u)], iters=settings.polish_iters)):
         r.current = r.before = ev
-    n_obs = {id(r): float(np.sum(np.asarray(r.data.mask) * np.asarray(r.data.row_mask)[:, None])) for r in runs}
+    # per data set (its search paths share the count)
+    n_obs = {r.family: float(np.sum(np.asarray(r.data.mask) * np.asarray(r.data.row_mask)[:, None])) for r in runs}
     registry_pool = [e for e in effects_lib.effect_names() if e not in settings.exclude_effects]
 
     def stepwise(active_runs, pool, stage, rounds):
@@ -692,7 +693,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             evals = evaluate(jobs)
             judged = []
             for (r, e), ev in zip(owners, evals):
-                cand = _judge(r.rounds[stage], e, ev, r.current, problem, n_obs[id(r)], settings)
+                cand = _judge(r.rounds[stage], e, ev, r.current, problem, n_obs[r.family], settings)
                 cand.stage = stage
                 judged.append([r, e, cand, ev])
             # a refused (identifiable) candidate with some, not all, of its parameters on a range limit: refit with
@@ -709,7 +710,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                 log(f"{stage}: {len(retry)} candidates refitted with a parameter on a limit held at 0")
                 for (j, lim), ev2 in zip(retry_at, evaluate(retry)):
                     r, e, cand, _ = judged[j]
-                    cand2 = _judge(r.rounds[stage], e, ev2, r.current, problem, n_obs[id(r)], settings)
+                    cand2 = _judge(r.rounds[stage], e, ev2, r.current, problem, n_obs[r.family], settings)
                     cand2.stage = stage
                     cand2.held = [names[i] for i in lim]
                     if cand2.accepted:
@@ -738,7 +739,6 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                             break
                         b = _branch(r, n_paths)
                         best[id(b)] = ce
-                        n_obs[id(b)] = n_obs[id(r)]
                         branches.append(b)
                         log(f"search path {b.path}: {ce[0].name} instead of {best[id(r)][0].name}")
             active_runs.extend(branches)

@@ -179,6 +179,19 @@ def excavation_depth(soil: Soil, wheel: Wheel, slip, spec: ModelSpec = ModelSpec
     return dz
 
 
+def _arc_angles(soil: Soil, enabled, p, r, h, s):
+    """Entry, peak-stress and exit angles of a contact of depth h: theta_f = acos(1 - h/r), theta_m = c1 theta_f and
+    theta_r = 0 as the enabled arc hooks change them, theta_r clipped to [-pi/2, 0], theta_m to [theta_r, theta_f]."""
+    theta_f = jnp.arccos(1.0 - h / r)
+    theta_m = soil.theta_m_c1 * theta_f
+    theta_r = jnp.zeros_like(theta_f)
+    for e in enabled:
+        if e.arc is not None:
+            theta_m, theta_r = e.arc(theta_f, theta_m, theta_r, s, p)
+    theta_r = jnp.clip(theta_r, -0.5 * jnp.pi, 0.0)
+    return theta_f, jnp.clip(theta_m, theta_r, theta_f), theta_r
+
+
 def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: ModelSpec = ModelSpec(),
                    travel_sign=1.0) -> SoilForces:
     """Forces for forward travel at slip ``s`` and slip-angle tangent (core of :func:`wheel_soil_forces`)."""
@@ -198,13 +211,8 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     fractions = [e.trench_fraction for e in enabled if e.trench_fraction is not None]
     if fractions:  # a trench that scales with the sinkage (skid_excavation), read at the sinkage h itself
         h_t = jnp.clip(sinkage, h_min, r)
-        th_f_t = jnp.arccos(1.0 - h_t / r)
-        th_m_t, th_r_t = soil.theta_m_c1 * th_f_t, jnp.zeros_like(th_f_t)
-        for e in enabled:
-            if e.arc is not None:
-                th_m_t, th_r_t = e.arc(th_f_t, th_m_t, th_r_t, s, p)
-        geo = effects_lib.TrenchGeometry(radius=r, sinkage=h_t, theta_f=th_f_t,
-                                         theta_r=jnp.clip(th_r_t, -0.5 * jnp.pi, 0.0), kappa=kappa,
+        th_f_t, _, th_r_t = _arc_angles(soil, enabled, p, r, h_t, s)
+        geo = effects_lib.TrenchGeometry(radius=r, sinkage=h_t, theta_f=th_f_t, theta_r=th_r_t, kappa=kappa,
                                          shear_modulus=k_shear, slip=s)
         dz = dz + sum(f(geo, p) for f in fractions) * jnp.maximum(sinkage, 0.0)
     h_c = sinkage - dz                             # compaction sinkage
@@ -215,14 +223,7 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     for e in enabled:
         if e.sinkage_exponent is not None:
             n = e.sinkage_exponent(n, s, p)
-    theta_f = jnp.arccos(1.0 - h / r)
-    theta_m = soil.theta_m_c1 * theta_f
-    theta_r = jnp.zeros_like(theta_f)
-    for e in enabled:
-        if e.arc is not None:
-            theta_m, theta_r = e.arc(theta_f, theta_m, theta_r, s, p)
-    theta_r = jnp.clip(theta_r, -0.5 * jnp.pi, 0.0)
-    theta_m = jnp.clip(theta_m, theta_r, theta_f)
+    theta_f, theta_m, theta_r = _arc_angles(soil, enabled, p, r, h, s)
 
     # the lug quadrature only where an enabled effect reads it (grouser_thrust): a smooth wheel with bulldozing
     # alone does not pay for it
