@@ -4,7 +4,8 @@ Every effect is one :class:`Effect` entry in ``_REGISTRY`` with its equation, pa
 default, physical range, unit) and source. An effect acts through up to three hooks, called by
 :func:`rcast_jax.terramechanics.forces.wheel_soil_forces` for the enabled effects only:
 
-* ``sinkage_exponent(n, s, p) -> n``          (pressure-sinkage exponent)
+* ``sinkage_exponent(n, geo, p) -> n``        (pressure-sinkage exponent; ``geo`` the :class:`ArcGeometry` of the
+  stress arc, at the compaction sinkage, its slip ``geo.slip``)
 * ``arc(theta_f, theta_m, theta_r, s, p) -> (theta_m, theta_r)``   (stress distribution angles)
 * ``forces(ctx, p) -> (dFx, dFz, dT, dFy)``   (extra force resultants on the wheel)
 * ``shear_radius(r, h_g, p) -> r_s``           (radius of the shear surface)
@@ -19,7 +20,7 @@ default, physical range, unit) and source. An effect acts through up to three ho
 * ``excavation(s, phi, wheel, p) -> dz``       (depth of the trench the wheel digs under itself [m]: the stresses
   act on the soil below it, the sinkage h counts from the undisturbed surface)
 * ``trench_fraction(geo, p) -> a``            (a trench that scales with the sinkage: dz = a h, ``geo`` the
-  :class:`TrenchGeometry` of the wheel at its sinkage h below the undisturbed surface; a in [0, 1))
+  :class:`ArcGeometry` of the wheel at its sinkage h below the undisturbed surface; a in [0, 1))
 
 ``p`` maps the effect's parameter names to values (taken from the soil). A new effect is one new
 entry here; the fitting and discovery layers iterate over the registry.
@@ -50,10 +51,11 @@ class EffectParam:
 
 
 @dataclasses.dataclass(frozen=True)
-class TrenchGeometry:
-    """What a ``trench_fraction`` hook reads: the wheel at its sinkage h below the undisturbed surface (not the
-    compaction sinkage), its entry and exit angles there (theta_r from the enabled arc hooks), kappa = v/(r w)
-    (1/(1 + s) in skid, clamped) and the shear modulus K after the enabled shear-modulus hooks."""
+class ArcGeometry:
+    """What the ``trench_fraction`` and ``sinkage_exponent`` hooks read: a contact of depth ``sinkage`` (for a
+    trench: the sinkage h below the undisturbed surface; for the exponent: the compaction sinkage of the stress
+    arc), its entry and exit angles there (theta_r from the enabled arc hooks), kappa = v/(r w) (1/(1 + s) in skid,
+    clamped), the shear modulus K after the enabled shear-modulus hooks and the slip s (clipped to [-1, 1])."""
 
     radius: object
     sinkage: object
@@ -88,18 +90,29 @@ class Effect:
 
 
 # -------------------------------------------------------------------------------------- slip_sinkage
-def _slip_sinkage_n(n, s, p):
-    return n + jnp.where(s >= 0.0, p["slip_sinkage_n1"] * s, -p["slip_sinkage_n2"] * s)
+def _slip_sinkage_n(n, geo, p):
+    s = geo.slip
+    m = skid_wedge_mobilisation(geo.radius, geo.theta_f, geo.theta_r, geo.kappa, geo.shear_modulus)
+    return n + jnp.where(s >= 0.0, p["slip_sinkage_n1"] * s, -p["slip_sinkage_n2"] * m * s)
 
 
 SLIP_SINKAGE = Effect(
     name="slip_sinkage",
-    summary="the sinkage exponent grows with slip (slip-induced sinkage / excavation)",
-    equation="n = n0 + n1 s for s >= 0;  n = n0 + n2 |s| for s < 0  (n0: the soil's n)",
+    summary="the sinkage exponent grows with slip (slip-induced sinkage / excavation); in skid as the reversed "
+            "shear mobilises the soil ahead of the braked wheel",
+    equation="n = n0 + n1 s for s >= 0 (Ding);  n = n0 + n2 m_w |s| for s < 0, m_w = 1 - exp(-max(-j_e, 0)/K), "
+             "j_e = r [(theta_f - theta_r) - kappa (sin theta_f - sin theta_r)] (skid_wedge's mobilisation of the "
+             "reversed shear on the stress arc, kappa = 1/(1 + s)): no slip sinkage in skid until the rim slides "
+             "forward over the soil at the exit (m_w = 0 down to kappa = (theta_f - theta_r)/(sin theta_f - sin "
+             "theta_r)), Ding's linear n2 |s| for a locked wheel (m_w -> 1); n0 the soil's n",
     source="Ding, Gao, Deng, Tao, J. Cent. South Univ. Technol. 17:129-135 (2010); Ding et al., "
-           "J. Terramechanics 48(1):27-45 (2011); skid branch as in Pavlov & Johnson (CMU 3d-terramechanics)",
+           "J. Terramechanics 48(1):27-45 (2011) (driving); skid branch n2 |s| as in Pavlov & Johnson (CMU "
+           "3d-terramechanics), mobilised here with the reversed shear as skid_wedge and skid_excavation are (the "
+           "forward-flow zone of a braked wheel, Wong, J. Agric. Eng. Res. 12(4):257-269 (1967)): the CMU skid "
+           "sinkage does not change from s = 0 to -0.2 on either wheel (results/fit/README.md)",
     params=(EffectParam("slip_sinkage_n1", 0.3, 0.0, 3.0, "-", "exponent increase per unit driving slip"),
-            EffectParam("slip_sinkage_n2", 0.3, 0.0, 3.0, "-", "exponent increase per unit skid")),
+            EffectParam("slip_sinkage_n2", 0.3, 0.0, 3.0, "-", "exponent increase per unit skid, mobilised (locked "
+                        "wheel: n0 + n2)")),
     sinkage_exponent=_slip_sinkage_n,
 )
 

@@ -212,18 +212,21 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     if fractions:  # a trench that scales with the sinkage (skid_excavation), read at the sinkage h itself
         h_t = jnp.clip(sinkage, h_min, r)
         th_f_t, _, th_r_t = _arc_angles(soil, enabled, p, r, h_t, s)
-        geo = effects_lib.TrenchGeometry(radius=r, sinkage=h_t, theta_f=th_f_t, theta_r=th_r_t, kappa=kappa,
+        geo = effects_lib.ArcGeometry(radius=r, sinkage=h_t, theta_f=th_f_t, theta_r=th_r_t, kappa=kappa,
                                          shear_modulus=k_shear, slip=s)
         dz = dz + sum(f(geo, p) for f in fractions) * jnp.maximum(sinkage, 0.0)
     h_c = sinkage - dz                             # compaction sinkage
     contact = h_c > h_min
     h = jnp.where(contact, jnp.minimum(h_c, r), h_min)
     b = effective_width(wheel, h)
-    n = soil.n
-    for e in enabled:
-        if e.sinkage_exponent is not None:
-            n = e.sinkage_exponent(n, s, p)
     theta_f, theta_m, theta_r = _arc_angles(soil, enabled, p, r, h, s)
+    n = soil.n
+    exponents = [e.sinkage_exponent for e in enabled if e.sinkage_exponent is not None]
+    if exponents:
+        arc = effects_lib.ArcGeometry(radius=r, sinkage=h, theta_f=theta_f, theta_r=theta_r, kappa=kappa,
+                                      shear_modulus=k_shear, slip=s)
+        for f in exponents:
+            n = f(n, arc, p)
 
     # the lug quadrature only where an enabled effect reads it (grouser_thrust): a smooth wheel with bulldozing
     # alone does not pay for it
