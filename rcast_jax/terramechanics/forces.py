@@ -207,13 +207,17 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     for e in enabled:
         if e.shear_modulus is not None:
             k_shear = e.shear_modulus(k_shear, s, p)
+
+    def geometry(depth, th_f, th_r):  # what the trench_fraction and sinkage_exponent hooks read
+        return effects_lib.ArcGeometry(radius=r, sinkage=depth, theta_f=th_f, theta_r=th_r, kappa=kappa,
+                                       shear_modulus=k_shear, slip=s)
+
     dz = excavation_depth(soil, wheel, s, spec)  # the trench the wheel digs (lug_excavation): stresses act below it
     fractions = [e.trench_fraction for e in enabled if e.trench_fraction is not None]
     if fractions:  # a trench that scales with the sinkage (skid_excavation), read at the sinkage h itself
         h_t = jnp.clip(sinkage, h_min, r)
         th_f_t, _, th_r_t = _arc_angles(soil, enabled, p, r, h_t, s)
-        geo = effects_lib.ArcGeometry(radius=r, sinkage=h_t, theta_f=th_f_t, theta_r=th_r_t, kappa=kappa,
-                                         shear_modulus=k_shear, slip=s)
+        geo = geometry(h_t, th_f_t, th_r_t)
         dz = dz + sum(f(geo, p) for f in fractions) * jnp.maximum(sinkage, 0.0)
     h_c = sinkage - dz                             # compaction sinkage
     contact = h_c > h_min
@@ -223,8 +227,7 @@ def forces_at_slip(soil: Soil, wheel: Wheel, sinkage, slip, tan_beta=0.0, spec: 
     n = soil.n
     exponents = [e.sinkage_exponent for e in enabled if e.sinkage_exponent is not None]
     if exponents:
-        arc = effects_lib.ArcGeometry(radius=r, sinkage=h, theta_f=theta_f, theta_r=theta_r, kappa=kappa,
-                                      shear_modulus=k_shear, slip=s)
+        arc = geometry(h, theta_f, theta_r)
         for f in exponents:
             n = f(n, arc, p)
 
