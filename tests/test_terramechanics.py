@@ -222,19 +222,22 @@ def test_base_model_ignores_c2_c3_and_grousers():
         assert float(getattr(a, k)) == float(getattr(b, k))
 
 
-@pytest.mark.parametrize("s,h,m_range", [(0.5, 0.02, (0.0, 0.0)), (-0.4, 0.02, (0.5, 0.99)),
-                                         (-0.05, 0.02, (0.0, 0.0)), (-0.95, 0.03, (0.999, 1.0))])
-def test_slip_sinkage_is_the_base_model_with_the_documented_exponent(s, h, m_range):
-    """slip_sinkage's documented equation, n = n0 + n1 s (s >= 0) or n0 + n2 m_w |s| (s < 0) with skid_wedge's
-    mobilisation m_w of the reversed shear (``ref_skid_wedge``: partial at s = -0.4, none at s = -0.05 where the rim
-    does not yet slide forward at the exit, full near a locked wheel), put into the independent quadrature, against
-    the effect at the same sinkage."""
-    soil = load_soil("lete_sand").set(slip_sinkage_n1=jnp.asarray(0.4), slip_sinkage_n2=jnp.asarray(0.25))
+@pytest.mark.parametrize("s,h,q,m_range", [(0.5, 0.02, 0.0, (0.0, 0.0)), (0.5, 0.02, 1.5, (0.0, 0.0)),
+                                           (0.8, 0.025, -0.6, (0.0, 0.0)), (-0.4, 0.02, 1.5, (0.5, 0.99)),
+                                           (-0.05, 0.02, 0.0, (0.0, 0.0)), (-0.95, 0.03, 0.0, (0.999, 1.0))])
+def test_slip_sinkage_is_the_base_model_with_the_documented_exponent(s, h, q, m_range):
+    """slip_sinkage's documented equation, n = n0 + n1 s / (1 + q s) (s >= 0: Ding's linear law at q = 0, flattening
+    for q > 0, steepening for q < 0) or n0 + n2 m_w |s| (s < 0, q plays no part) with skid_wedge's mobilisation m_w
+    of the reversed shear (``ref_skid_wedge``: partial at s = -0.4, none at s = -0.05 where the rim does not yet
+    slide forward at the exit, full near a locked wheel), put into the independent quadrature, against the effect at
+    the same sinkage."""
+    soil = load_soil("lete_sand").set(slip_sinkage_n1=jnp.asarray(0.4), slip_sinkage_n2=jnp.asarray(0.25),
+                                      slip_sinkage_q=jnp.asarray(q))
     r, b = 0.1, 0.06
     f = forces_at_slip(soil, make_wheel(r, b), h, s, spec=ModelSpec(effects=("slip_sinkage",)))
     _, m = ref_skid_wedge(soil, r, b, h, s, 0.0, 1.0)
     assert m_range[0] <= m <= m_range[1], m
-    n = float(soil.n) + (0.4 * s if s >= 0 else 0.25 * m * abs(s))
+    n = float(soil.n) + (0.4 * s / (1.0 + q * s) if s >= 0 else 0.25 * m * abs(s))
     fz, fx, tq = ref_integrals(soil, r, b, h, s, n=n)
     assert float(f.vertical_force) == pytest.approx(fz, rel=QUAD_REL)
     assert float(f.drawbar_pull) == pytest.approx(fx, abs=QUAD_REL * abs(fz))

@@ -93,26 +93,34 @@ class Effect:
 def _slip_sinkage_n(n, geo, p):
     s = geo.slip
     m = skid_wedge_mobilisation(geo.radius, geo.theta_f, geo.theta_r, geo.kappa, geo.shear_modulus)
-    return n + jnp.where(s >= 0.0, p["slip_sinkage_n1"] * s, -p["slip_sinkage_n2"] * m * s)
+    drive = p["slip_sinkage_n1"] * s / (1.0 + p["slip_sinkage_q"] * jnp.maximum(s, 0.0))
+    return n + jnp.where(s >= 0.0, drive, -p["slip_sinkage_n2"] * m * s)
 
 
 SLIP_SINKAGE = Effect(
     name="slip_sinkage",
     summary="the sinkage exponent grows with slip (slip-induced sinkage / excavation); in skid as the reversed "
             "shear mobilises the soil ahead of the braked wheel",
-    equation="n = n0 + n1 s for s >= 0 (Ding);  n = n0 + n2 m_w |s| for s < 0, m_w = 1 - exp(-max(-j_e, 0)/K), "
+    equation="n = n0 + n1 s / (1 + q s) for s >= 0 (q = 0: Ding's linear law; q > 0 flattens towards n0 + n1/q at "
+             "high slip, q < 0 steepens);  n = n0 + n2 m_w |s| for s < 0, m_w = 1 - exp(-max(-j_e, 0)/K), "
              "j_e = r [(theta_f - theta_r) - kappa (sin theta_f - sin theta_r)] (skid_wedge's mobilisation of the "
              "reversed shear on the stress arc, kappa = 1/(1 + s)): no slip sinkage in skid until the rim slides "
              "forward over the soil at the exit (m_w = 0 down to kappa = (theta_f - theta_r)/(sin theta_f - sin "
              "theta_r)), Ding's linear n2 |s| for a locked wheel (m_w -> 1); n0 the soil's n",
     source="Ding, Gao, Deng, Tao, J. Cent. South Univ. Technol. 17:129-135 (2010); Ding et al., "
-           "J. Terramechanics 48(1):27-45 (2011) (driving); skid branch n2 |s| as in Pavlov & Johnson (CMU "
+           "J. Terramechanics 48(1):27-45 (2011) (driving, q = 0); the shape q: slip sinkage that flattens at high "
+           "slip (Lines' slip_sink, flattened above i ~ 0.3, reference section 7; the CMU smooth wheel, 25.4 mm at "
+           "s = 0.75 and 25.7 mm at 0.90) or grows faster than linearly (Lyasko, J. Terramechanics 47(1):21-31 "
+           "(2010), z = z0 (1 + i)/(1 - 0.5 i)), here in the exponent as a hyperbola with Ding's slope n1 at s = 0; "
+           "skid branch n2 |s| as in Pavlov & Johnson (CMU "
            "3d-terramechanics), mobilised here with the reversed shear as skid_wedge and skid_excavation are (the "
            "forward-flow zone of a braked wheel, Wong, J. Agric. Eng. Res. 12(4):257-269 (1967)): the CMU skid "
            "sinkage does not change from s = 0 to -0.2 on either wheel (results/fit/README.md)",
     params=(EffectParam("slip_sinkage_n1", 0.3, 0.0, 3.0, "-", "exponent increase per unit driving slip"),
             EffectParam("slip_sinkage_n2", 0.3, 0.0, 3.0, "-", "exponent increase per unit skid, mobilised (locked "
-                        "wheel: n0 + n2)")),
+                        "wheel: n0 + n2)"),
+            EffectParam("slip_sinkage_q", 0.0, -0.9, 10.0, "-", "shape of the driving branch: 0 Ding's linear law, > 0 "
+                        "flattening towards n0 + n1/q, < 0 steepening at high slip")),
     sinkage_exponent=_slip_sinkage_n,
 )
 
