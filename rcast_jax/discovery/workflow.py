@@ -35,9 +35,9 @@ g. **rival hypotheses** (the named model with a selected effect swapped for one 
 h. the gap before and after: the RMS standardised residual on held-out slip levels (1 = noise level), and a
    verdict that is never silent above 2 noise units.
 
-Efficiency: every model in the loop is the full model (all effects and correction terms compiled in) with
-those that are off held at their parameter value 0, which is exactly the base model (each vanishes with its
-parameter, tested). So one compiled program fits the base model, every candidate, fold and data set and
+Efficiency: every model in the loop is the full model (every candidate, base effect and correction term compiled
+in) with those that are off held at their parameter value 0, which is exactly the base model (each vanishes with
+its parameter, tested). So one compiled program fits the base model, every candidate, fold and data set and
 predicts the next measurement: a batch of
 Levenberg-Marquardt fits warm-started from the current optimum (vmapped), with per-fit masks, in chunks of
 ``chunk_size()`` fits (8 on a CPU, 128 on a GPU); the LM loop of a chunk stops as soon as all its fits have
@@ -114,12 +114,19 @@ class DiscoverySettings:
     #                                named model is significantly better held out (the paired test, p_value)
 
 
-def _all_effect_params():
+def _model_effects(base_effects=()) -> tuple[str, ...]:
+    """The effects compiled into the discovery's full model, in ModelSpec order: the candidates, the base effects
+    and the correction terms (a registry effect that is neither a candidate nor a base effect would only cost time)."""
+    use = set(effects_lib.candidate_names()) | set(base_effects) | set(terms_lib.term_names())
+    return tuple(n for n in effects_lib.all_names() if n in use)
+
+
+def _all_effect_params(effects):
     names, owner = [], {}
-    for e in effects_lib.all_effects().values():  # named effects, then the correction terms
-        for p in e.params:
+    for n in effects:  # named effects, then the correction terms
+        for p in effects_lib.get(n).params:
             names.append(p.name)
-            owner[p.name] = e.name
+            owner[p.name] = n
     return names, owner
 
 
@@ -132,10 +139,11 @@ class _Problem:
     owner: tuple  # per parameter: effect name or '' for base parameters
 
 
-def make_problem(base_free) -> _Problem:
-    eff_names, owner = _all_effect_params()
+def make_problem(base_free, base_effects=()) -> _Problem:
+    effects = _model_effects(base_effects)
+    eff_names, owner = _all_effect_params(effects)
     names = tuple(base_free) + tuple(eff_names)
-    return _Problem(model=SteadyModel(ModelSpec(effects=effects_lib.all_names())), space=Space(names),
+    return _Problem(model=SteadyModel(ModelSpec(effects=effects)), space=Space(names),
                     owner=tuple(owner.get(n, "") for n in names))
 
 
@@ -527,16 +535,16 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
 
     t0 = time.time()
     log = log or (lambda *_: None)
-    problem = make_problem(settings.base_free)
+    base_effects = tuple(effects_lib.check_names(base_effects, "--base-effects"))
+    problem = make_problem(settings.base_free, base_effects)
     names = problem.space.names
     p = len(names)
     effect_defaults = {prm.name: prm.default for e in effects_lib.all_effects().values() for prm in e.params}
     soil_init = terms_lib.with_term_params(soil_init)
-    base_effects = tuple(effects_lib.check_names(base_effects, "--base-effects"))
     fixed = np.zeros(p)  # effects that are off sit at 0 (exactly the base model)
     held_base = []  # --hold: parameters of base effects at given values, never free
     for name, value in settings.hold:
-        if problem.owner[names.index(name)] not in base_effects:
+        if name not in names or problem.owner[names.index(name)] not in base_effects:
             raise ValueError(f"hold: {name} is not a parameter of a base effect ({', '.join(base_effects) or 'none'})")
         fixed[names.index(name)] = value
         held_base.append(names.index(name))
