@@ -68,7 +68,7 @@ def test_hidden_effects_are_named_exactly_and_reported(tmp_path):
     assert rcast(["discover", str(csv), "--soil-init", "dry_sand", "--out", str(out)]) == 0
     rep = json.loads((out / "discovery.json").read_text())
     for k in ("selected_effects", "gap_before", "gap_after", "gap_metric", "candidates", "numerics", "verdict",
-              "worst_groups"):
+              "worst_groups", "worst_held_out"):
         assert k in rep
     assert rep["selected_effects"] == [] and len(rep["candidates"]) == len(candidate_names())
     assert all({"name", "cv_gain", "accepted", "params", "iteration"} <= set(c) for c in rep["candidates"])
@@ -185,6 +185,13 @@ def test_a_gap_above_two_noise_units_is_never_left_unsaid():
     assert "drawbar_pull_N of wheel g12 at 70 N, slip 0.9" in text and "model below the data" in text
     assert "bulldozing" in text and "not significant" in text
     assert "follows the data" in verdict([], 1.1, worst, [refused])
+    # the fold predictions' misfits (what the held-out gap is made of) are named first where given
+    r_ho = rng.normal(0.0, 0.5, (n, 3))
+    r_ho[(ds.wheel_id == "smooth") & (ds.slip == 0.5), 2] = 9.0  # sinkage predicted far above for the smooth wheel
+    text = verdict([], 3.4, worst, [refused], worst_held_out=worst_groups(ds, r_ho))
+    ho, rows = text.split("Largest held-out misfits")[1].split("Largest misfits of the final model on all rows")
+    assert "sinkage_m of wheel smooth at 30 N, slip 0.5" in ho and "model above the data" in ho
+    assert "drawbar_pull_N of wheel g12 at 70 N, slip 0.9" in rows
     assert "named slip_sinkage" in verdict(["slip_sinkage"], 1.4, worst, [])
 
 

@@ -168,6 +168,10 @@ def write(res: DiscoveryResult, ds: WheelDataset, out: Path, meta: dict) -> None
                     "mean (model - data) / noise"],
                    [[LABELS[g["quantity"]], g["wheel"], g["load_N"], g["slip"], g["rows"], g["rms"], g["mean"]]
                     for g in res.worst_groups])),
+        ("table", (["largest held-out misfits (fold predictions)", "wheel", "load [N]", "slip", "rows",
+                    "RMS / noise", "mean (model - data) / noise"],
+                   [[LABELS[g["quantity"]], g["wheel"], g["load_N"], g["slip"], g["rows"], g["rms"], g["mean"]]
+                    for g in res.worst_held_out])),
         ("h2", "1. Numerics first"),
         ("p", "Predictions at the production quadrature order against a 4x finer one, and the steady-state load "
               "balance, at the base fit; errors are divided by the measurement noise scale. "

@@ -346,7 +346,9 @@ class DiscoveryResult:
     wall_time_s: float
     notes: list
     verdict: str = ""          # never empty: what was named, or what still fails and where (a plain statement)
-    worst_groups: list = dataclasses.field(default_factory=list)  # where the final model misses most
+    worst_groups: list = dataclasses.field(default_factory=list)  # where the final model misses most (all rows)
+    worst_held_out: list = dataclasses.field(default_factory=list)  # where its fold predictions miss most: what
+    #                                                                  the held-out gap is made of
     proposal: dict | None = None   # correction terms proposed where the named effects leave a gap (hypotheses.py)
     hypotheses: list = dataclasses.field(default_factory=list)  # rival explanations with held-out scores
     next_measurement: dict | None = None  # where several fit as well: the point that best separates them
@@ -653,9 +655,11 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
             n = len(r.ds)
             meas_mask = np.asarray(r.data.mask)[:n].astype(bool)
             held_levels, held_sq, by_q = [], [], [[], [], []]
+            held_out = np.full((n, 3), np.nan)  # each row's standardised residual in the fold that held it out
             for fi, train in enumerate(r.folds):
                 held = ~train
                 rr = np.where(meas_mask, r_folds[f0 + fi][:n], np.nan)
+                held_out[held] = rr[held]
                 for li in np.unique(r.levels.index[held]):
                     sel = r.levels.index == li
                     held_levels.append(li)
@@ -670,7 +674,7 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
                         "converged": bool(done[j]), "cv_per_level": per_level, "cv": float(np.mean(per_level)),
                         "cv_rms_by_quantity": {q: float(np.sqrt(np.mean(v))) if v else float("nan")
                                                for q, v in zip(QUANTITIES, by_q)},
-                        "residuals": r_full[j][:n], "y": y_all[j][:n]})
+                        "residuals": r_full[j][:n], "y": y_all[j][:n], "held_out": held_out})
         return out
 
     for r, ev in zip(runs, evaluate([(r, r.active, u) for r, u in zip(runs, start_u)], iters=settings.polish_iters)):
@@ -837,6 +841,7 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
     selected = [e for e in r.active if e not in r.base_effects]
     gap_after = float(math.sqrt(r.current["cv"]))
     worst = worst_groups(r.ds, r_a)
+    worst_ho = worst_groups(r.ds, r.current["held_out"])
     public = lambda d: {k: v for k, v in d.items() if not k.startswith("_")}  # noqa: E731
     proposal = public(r.proposal) if r.proposal else None
     hyps = [public(h) for h in r.hypotheses]
@@ -846,8 +851,8 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
                      "data it may have several optima and the selection can change with them: compare a run with "
                      "--fit-starts 8 (results/discovery/README.md)")
     return DiscoveryResult(
-        verdict=verdict(selected, gap_after, worst, r.candidates, proposal, hyps, r.next_measurement),
-        worst_groups=worst, proposal=proposal, hypotheses=hyps, next_measurement=r.next_measurement,
+        verdict=verdict(selected, gap_after, worst, r.candidates, proposal, hyps, r.next_measurement, worst_ho),
+        worst_groups=worst, worst_held_out=worst_ho, proposal=proposal, hypotheses=hyps, next_measurement=r.next_measurement,
         selected_effects=selected, gap_before=float(math.sqrt(r.before["cv"])), gap_after=gap_after,
         gap_metric=(f"RMS standardised residual ((model - data) / noise scale) on held-out {settings.cv_by} "
                     f"groups, pooled over drawbar pull, torque and sinkage; {len(r.folds)} folds; 1.0 = noise level"),
@@ -891,25 +896,32 @@ def worst_groups(ds: WheelDataset, r: np.ndarray, top: int = 5) -> list:
 
 
 def verdict(selected: list, gap_after: float, worst: list, candidates: list, proposal: dict | None = None,
-            hypotheses: list | None = None, next_measurement: dict | None = None) -> str:
+            hypotheses: list | None = None, next_measurement: dict | None = None,
+            worst_held_out: list | None = None) -> str:
     """One plain statement of the outcome; above GAP_SAY noise units it says what fails and where, and it
-    names a proposal, rival hypotheses that fit as well and the measurement that would separate them."""
+    names a proposal, rival hypotheses that fit as well and the measurement that would separate them.
+    ``worst``: the final model's largest misfits on all rows; ``worst_held_out``: its fold predictions' largest
+    misfits on the rows each fold held out (what the held-out gap is made of), named first where given."""
     named = f"named {', '.join(selected)}" if selected else "named nothing"
     if gap_after <= GAP_SAY:
         out = (f"{named}; the held-out gap is {gap_after:.2f} noise units (<= {GAP_SAY:g}: the model follows the "
                "data to within the measured noise)" if selected else
                f"{named}: the base model follows the data (held-out gap {gap_after:.2f} noise units <= {GAP_SAY:g})")
     else:
-        where = "; ".join(f"{g['quantity']} of wheel {g['wheel']} at {g['load_N']:g} N, slip {g['slip']:g} "
-                          f"(RMS {g['rms']:.2g} noise units, model {'above' if g['mean'] > 0 else 'below'} the data)"
-                          for g in worst[:3])
+        def where(groups):
+            return "; ".join(f"{g['quantity']} of wheel {g['wheel']} at {g['load_N']:g} N, slip {g['slip']:g} "
+                             f"(RMS {g['rms']:.2g} noise units, model {'above' if g['mean'] > 0 else 'below'} the "
+                             "data)" for g in groups[:3])
         reg = [c for c in candidates if getattr(c, "stage", "registry") == "registry"]
         last = [c for c in reg if c.iteration == max((c.iteration for c in reg), default=0)]
         best = max((c for c in last if np.isfinite(c.cv_gain)), key=lambda c: c.cv_gain, default=None)
         why = (f"; the best remaining candidate, {best.name} (held-out gain {best.cv_gain:.1%}), was refused: "
                f"{'; '.join(best.reasons) or 'no reason recorded'}") if best is not None and not best.accepted else ""
         out = (f"{named}, but a held-out gap of {gap_after:.2f} noise units remains (> {GAP_SAY:g}): no registry "
-               f"candidate closes it{why}. Largest misfits: {where}")
+               f"candidate closes it{why}. "
+               + (f"Largest held-out misfits (each fold's prediction of the rows it held out): "
+                  f"{where(worst_held_out)}. Largest misfits of the final model on all rows: {where(worst)}"
+                  if worst_held_out else f"Largest misfits: {where(worst)}"))
     if proposal and proposal.get("proposed"):
         like = proposal["resembles"][0] if proposal.get("resembles") else None
         out += (f". Proposed (unnamed hypothesis): {proposal['formula']}; held-out gap {proposal['gap_before']:.2f} -> "
