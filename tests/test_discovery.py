@@ -136,7 +136,7 @@ def test_near_degenerate_and_undetermined_parameters_resolve_to_the_true_effect(
 
 def test_parsimony_prefers_fewer_parameters_unless_the_richer_effect_is_significantly_better():
     """_parsimonious: among candidates that passed, the one with fewer parameters is added when the best one is not
-    significantly better on the held-out levels (one-sided paired t-test, p >= 0.05); otherwise the best."""
+    significantly better on the held-out levels (one-sided paired test, p >= 0.05); otherwise the best."""
     import numpy as np
 
     from rcast_jax.discovery.workflow import Candidate, DiscoverySettings, _parsimonious
@@ -193,6 +193,41 @@ def test_a_gap_above_two_noise_units_is_never_left_unsaid():
     assert "sinkage_m of wheel smooth at 30 N, slip 0.5" in ho and "model above the data" in ho
     assert "drawbar_pull_N of wheel g12 at 70 N, slip 0.9" in rows
     assert "named slip_sinkage" in verdict(["slip_sinkage"], 1.4, worst, [])
+
+
+def test_signed_rank_test_is_exact_and_sees_gains_confined_to_a_few_levels():
+    """stats.signed_rank_one_sided against a brute-force enumeration of all 2^n sign patterns (ties at their average
+    rank, zeros dropped) and against scipy's exact Wilcoxon test where there are no ties; and the reason it is the
+    discovery's default: a held-out gain confined to two of 24 levels (an effect acting only at high slip of one
+    wheel) is significant by ranks while Student's t test, swamped by the two large differences, misses it."""
+    import itertools
+
+    import numpy as np
+
+    from rcast_jax.discovery.stats import paired_one_sided, signed_rank_one_sided
+
+    def brute(d):
+        d = np.asarray([x for x in d if x != 0.0], dtype=float)
+        a = np.abs(d)
+        rank = np.array([1.0 + np.sum(a < x) + (np.sum(a == x) - 1) / 2.0 for x in a])
+        t_obs = rank[d > 0].sum()
+        t_all = [sum(r for r, sgn in zip(rank, signs) if sgn) for signs in itertools.product((0, 1), repeat=len(d))]
+        return float(np.mean(np.asarray(t_all) >= t_obs - 1e-9))
+
+    rng = np.random.default_rng(3)
+    for n in range(1, 11):
+        d = np.round(rng.normal(0.3, 1.0, n), 1)  # rounded: ties and zeros occur
+        assert signed_rank_one_sided(d)[1] == pytest.approx(brute(d), abs=1e-12), d
+    scipy_stats = pytest.importorskip("scipy.stats")
+    for n in (5, 12, 20):
+        d = rng.normal(0.4, 1.0, n)
+        ref = scipy_stats.wilcoxon(d, alternative="greater", method="exact").pvalue
+        assert signed_rank_one_sided(d)[1] == pytest.approx(ref, rel=1e-9)
+    sparse = np.concatenate([[25.0, 31.0], rng.normal(0.2, 0.3, 22)])
+    assert paired_one_sided(sparse, "t")[1] > 0.05 and paired_one_sided(sparse)[1] < 0.01
+    assert signed_rank_one_sided(np.zeros(6))[1] == 1.0  # identical fits: no evidence either way
+    with pytest.raises(ValueError, match="paired test"):
+        paired_one_sided(sparse, "z")
 
 
 def test_extra_starts_keep_the_fit_with_the_lowest_training_chi2():

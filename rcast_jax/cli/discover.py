@@ -36,6 +36,9 @@ def register(sub) -> None:
                    help="search paths at most (1: plain forward selection); where several candidates pass in one "
                         "round, the others start paths of their own, and one replaces the main path only if its "
                         "named model is significantly better held out")
+    p.add_argument("--paired-test", choices=("signed_rank", "t"), default="signed_rank",
+                   help="one-sided paired test over held-out levels behind every significance decision: Wilcoxon's "
+                        "signed-rank (default) or Student's t (the test before 2026-12-17)")
     p.add_argument("--seed", type=int, default=0, help="seed of the base fit's starts and of --fit-starts")
     p.add_argument("--out", required=True)
     p.set_defaults(func=run)
@@ -65,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("<command line>", "--branches", f"= {args.branches} is out of range", "1 to 8")
     settings = DiscoverySettings(cv_by=args.cv_by, exclude_effects=excl, proposals=not args.no_proposals,
                                  fit_starts=args.fit_starts, fresh_starts=args.fresh_starts,
-                                 branches=args.branches, hold=tuple(hold.items()),
+                                 branches=args.branches, hold=tuple(hold.items()), paired_test=args.paired_test,
                                  fit=FitSettings(starts=4, seed=args.seed),
                                  next_loads=_numbers(args.next_loads, "--next-loads", 0.0, None),
                                  next_slips=_numbers(args.next_slips, "--next-slips", -1.0, 1.0),

@@ -10,7 +10,7 @@
   as well in its round, pairs of the best single candidates of the first round (each with a held-out gain of at
   least ``min_gain`` on its own), and the proposal are refitted
   and scored on the same held-out folds. Every hypothesis that is not significantly worse than the best one
-  (one-sided paired t test over the held-out levels, p >= ``p_value``) and leaves a held-out gap of at most
+  (one-sided paired test over the held-out levels, ``DiscoverySettings.paired_test``, p >= ``p_value``) and leaves a held-out gap of at most
   ``FITS_GAP`` noise units fits the data as well: all of them are reported; one that only adds effects to a
   simpler one that fits as well, without a significant held-out gain over it, is marked redundant (not a
   rival). Models a registry round already fitted are reused, not refitted.
@@ -134,7 +134,8 @@ def rivals(runs, evaluate, problem, soil_init, fixed, settings, log, run_chunks)
             for c, (cand, ev_c) in rnd.items():
                 if c == e or not np.isfinite(cand.cv_score):
                     continue
-                _, p_worse = stats.paired_one_sided(ev_c["cv_per_level"] - ev_e["cv_per_level"])
+                _, p_worse = stats.paired_one_sided(ev_c["cv_per_level"] - ev_e["cv_per_level"],
+                                                    settings.paired_test)
                 if p_worse >= settings.p_value:
                     want.append([x for x in named if x != e] + [c])
         first = r.round_evals.get(("registry", 1), {})
@@ -168,7 +169,8 @@ def rivals(runs, evaluate, problem, soil_init, fixed, settings, log, run_chunks)
             if h is best:
                 p = 1.0
             else:
-                _, p = stats.paired_one_sided(ev["cv_per_level"] - best["_eval"]["cv_per_level"])
+                _, p = stats.paired_one_sided(ev["cv_per_level"] - best["_eval"]["cv_per_level"],
+                                              settings.paired_test)
             h.update(gap=gap, p_worse_than_best=float(p), best=h is best,
                      fits_as_well=bool(np.isfinite(gap) and gap <= FITS_GAP and (h is best or p >= settings.p_value)),
                      parameters=int(ev["mask"].sum()))
@@ -182,7 +184,8 @@ def rivals(runs, evaluate, problem, soil_init, fixed, settings, log, run_chunks)
             for g in r.hypotheses:
                 if g is h or not g["fits_as_well"] or not set(g["effects"]) < set(h["effects"]):
                     continue
-                _, p_better = stats.paired_one_sided(g["_eval"]["cv_per_level"] - h["_eval"]["cv_per_level"])
+                _, p_better = stats.paired_one_sided(g["_eval"]["cv_per_level"] - h["_eval"]["cv_per_level"],
+                                                       settings.paired_test)
                 if p_better >= settings.p_value:
                     h["redundant_with"] = list(g["effects"])
                     break

@@ -123,7 +123,7 @@ def _hypothesis_blocks(res: DiscoveryResult, out: Path, meta) -> list:
     if res.hypotheses:
         blocks += [("h2", "6. Hypotheses and their scores"),
                    ("p", "Rival explanations refitted on the same held-out folds: 'fits as well' = not significantly "
-                         "worse than the best (one-sided paired t test over held-out levels, p >= 0.05) and a held-out "
+                         "worse than the best (one-sided paired test over held-out levels, p >= 0.05) and a held-out "
                          "gap of at most 2 noise units."),
                    ("table", (["effects / terms", "kind", "held-out gap", "p (worse than best)", "parameters",
                                "fits as well"],

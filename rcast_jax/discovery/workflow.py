@@ -11,8 +11,8 @@ c. residual diagnostics: standardised residuals against slip, load, grouser coun
    the trial scatter within levels: the measured noise model);
 d. every candidate effect of the registry is refitted with the current model and scored by
    cross-validation that holds out whole slip levels (or loads, or wheels) and by BIC;
-e. a candidate is accepted only if (1) its held-out improvement is significant (one-sided paired t test
-   over the held-out levels, p < ``p_value``) and at least ``min_gain`` relative, (2) BIC drops by more than
+e. a candidate is accepted only if (1) its held-out improvement is significant (one-sided paired test over the
+   held-out levels, Wilcoxon's signed-rank by default, p < ``p_value``) and at least ``min_gain`` relative, (2) BIC drops by more than
    ``bic_drop``, (3) its parameters are physically plausible (inside their ranges, not on a limit) and
    identifiable (a finite standard error and a variance inflation below 1e4, i.e. not a combination of the
    other free parameters; the 95 % intervals are reported); a refused candidate with some (not all) of its
@@ -83,6 +83,10 @@ class DiscoverySettings:
     #                               units^2 on a loss of ~100: far below the held-out differences tested);
     #                               the base and accepted models are polished to POLISH_FTOL
     p_value: float = 0.05
+    paired_test: str = "signed_rank"  # the one-sided paired test over held-out levels behind every "significantly
+    #                                   better / worse" (acceptance, parsimony, search paths, rivals): Wilcoxon's
+    #                                   signed-rank test ('signed_rank', stats.signed_rank_one_sided) or Student's t
+    #                                   ('t'); see results/discovery/README.md for why the rank test
     min_gain: float = 0.05         # relative held-out improvement at least this
     bic_drop: float = 10.0         # "very strong" evidence (Kass & Raftery 1995)
     quad_check_order: int = 64
@@ -507,7 +511,8 @@ def _pick_paths(runs: list, settings: DiscoverySettings, log) -> list:
         if len(paths) > 1:
             best = min(paths, key=lambda r: r.current["cv"])
             if best is not main:
-                _, p = stats.paired_one_sided(main.current["cv_per_level"] - best.current["cv_per_level"])
+                _, p = stats.paired_one_sided(main.current["cv_per_level"] - best.current["cv_per_level"],
+                                              settings.paired_test)
                 if p < settings.p_value:
                     pick = best
             lines = []
@@ -955,7 +960,7 @@ def _parsimonious(passed, s: DiscoverySettings, log=None):
     simpler = []
     for cand, ev in passed:
         if int(ev["mask"].sum()) < k_top:
-            _, p = stats.paired_one_sided(ev["cv_per_level"] - top[1]["cv_per_level"])
+            _, p = stats.paired_one_sided(ev["cv_per_level"] - top[1]["cv_per_level"], s.paired_test)
             if not p < s.p_value:
                 simpler.append((cand, ev))
     if not simpler:
@@ -976,7 +981,7 @@ def _judge(iteration, name, ev, current, problem: _Problem, n_obs, s: DiscoveryS
                          p_value=float("nan"), delta_bic=float("nan"), params={}, intervals={}, plausible=False,
                          identifiable=False, accepted=False, reasons=["the refit did not converge to finite values"])
     d = current["cv_per_level"] - ev["cv_per_level"]
-    gain_mean, p = stats.paired_one_sided(d)
+    gain_mean, p = stats.paired_one_sided(d, s.paired_test)
     gain = 1.0 - ev["cv"] / current["cv"] if current["cv"] > 0 else 0.0
     k_new = int(ev["mask"].sum()) - int(current["mask"].sum())
     dbic = (ev["chi2"] - current["chi2"]) + k_new * math.log(max(n_obs, 2.0))
