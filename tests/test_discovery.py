@@ -310,17 +310,18 @@ def test_a_fold_does_not_inherit_a_parameter_only_its_held_out_rows_inform():
 
 @pytest.mark.slow
 def test_search_paths_end_at_the_true_pair_and_are_noted():
-    """``branches``: where several candidates pass in the first round (bulldozing, the larger hidden effect, among
-    them; slip_sinkage, which helps only at some levels before bulldozing is in, passes by Student's t but not by the
-    signed-rank test), those not added start paths of their own (3 paths at most); the true pair is still named
-    (the main path, or a path significantly better held out), and every path is noted with its effects and
-    held-out gap."""
+    """``branches``: where several candidates pass in the first round (both hidden effects, slip_sinkage +
+    bulldozing, among them), those not added start paths of their own (3 paths at most); the true pair is still
+    named (the main path, or a path significantly better held out), and every path is noted with its effects and
+    held-out gap. Run with Student's t test: by the signed-rank default slip_sinkage, which helps only some levels
+    before bulldozing is in, does not pass round 1 (p = 0.20), so this design would not have both hidden effects
+    among the first round's passes (paths and named pair are the same by either test, results/discovery/README.md)."""
     from rcast_jax.discovery import DiscoverySettings
     pair = _hidden(0)[CASES.index(("slip_sinkage", "bulldozing"))]
-    r, = discover_many([pair], load_soil("dry_sand"), settings=DiscoverySettings(branches=3))
+    r, = discover_many([pair], load_soil("dry_sand"), settings=DiscoverySettings(branches=3, paired_test="t"))
     assert set(r.selected_effects) == {"slip_sinkage", "bulldozing"}
     first = [c["name"] for c in r.candidates if c["iteration"] == 1 and c["accepted"]]
-    assert "bulldozing" in first and len(first) >= 2, first
+    assert {"slip_sinkage", "bulldozing"} <= set(first), first
     note = [n for n in r.notes if n.startswith("search paths")]
     assert len(note) == 1 and len(re.findall(r"path \d \(", note[0])) == min(len(first), 3) and "(chosen)" in note[0], note
     assert "path 0 (" + " -> ".join(r.selected_effects) + ")" in note[0]

@@ -6,6 +6,7 @@ import time
 
 from rcast_jax.cli.common import enable_x64, out_dir, progress_enabled
 from rcast_jax.cli.progress import Progress
+from rcast_jax.discovery.stats import PAIRED_TESTS
 
 
 def register(sub) -> None:
@@ -36,7 +37,7 @@ def register(sub) -> None:
                    help="search paths at most (1: plain forward selection); where several candidates pass in one "
                         "round, the others start paths of their own, and one replaces the main path only if its "
                         "named model is significantly better held out")
-    p.add_argument("--paired-test", choices=("signed_rank", "t"), default="signed_rank",
+    p.add_argument("--paired-test", choices=PAIRED_TESTS, default=PAIRED_TESTS[0],
                    help="one-sided paired test over held-out levels behind every significance decision: Wilcoxon's "
                         "signed-rank (default) or Student's t (the test before 2026-12-17)")
     p.add_argument("--seed", type=int, default=0, help="seed of the base fit's starts and of --fit-starts")

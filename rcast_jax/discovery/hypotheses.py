@@ -10,8 +10,8 @@
   as well in its round, pairs of the best single candidates of the first round (each with a held-out gain of at
   least ``min_gain`` on its own), and the proposal are refitted
   and scored on the same held-out folds. Every hypothesis that is not significantly worse than the best one
-  (one-sided paired test over the held-out levels, ``DiscoverySettings.paired_test``, p >= ``p_value``) and leaves a held-out gap of at most
-  ``FITS_GAP`` noise units fits the data as well: all of them are reported; one that only adds effects to a
+  (one-sided paired test over the held-out levels, ``DiscoverySettings.paired_test``, p >= ``p_value``) and leaves
+  a held-out gap of at most ``FITS_GAP`` noise units fits the data as well: all of them are reported; one that only adds effects to a
   simpler one that fits as well, without a significant held-out gain over it, is marked redundant (not a
   rival). Models a registry round already fitted are reused, not refitted.
 * **Next measurement**: for two or more such hypotheses, every point of a stated feasible set (the data's

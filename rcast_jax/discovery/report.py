@@ -148,6 +148,13 @@ def _hypothesis_blocks(res: DiscoveryResult, out: Path, meta) -> list:
     return blocks
 
 
+def _misfit_table(title: str, groups: list) -> tuple:
+    """A report table of misfit groups (workflow.worst_groups)."""
+    return ("table", ([title, "wheel", "load [N]", "slip", "rows", "RMS / noise", "mean (model - data) / noise"],
+                      [[LABELS[g["quantity"]], g["wheel"], g["load_N"], g["slip"], g["rows"], g["rms"], g["mean"]]
+                       for g in groups]))
+
+
 def write(res: DiscoveryResult, ds: WheelDataset, out: Path, meta: dict) -> None:
     out = Path(out)
     write_json(out / "discovery.json", res.to_json(), meta=meta)
@@ -164,14 +171,8 @@ def write(res: DiscoveryResult, ds: WheelDataset, out: Path, meta: dict) -> None
               f"Metric: {res.gap_metric}."),
         ("table", (["quantity", "held-out RMS before", "held-out RMS after"],
                    [[LABELS[q], res.gap_before_by_quantity[q], res.gap_after_by_quantity[q]] for q in QUANTITIES])),
-        ("table", (["largest misfits of the final model", "wheel", "load [N]", "slip", "rows", "RMS / noise",
-                    "mean (model - data) / noise"],
-                   [[LABELS[g["quantity"]], g["wheel"], g["load_N"], g["slip"], g["rows"], g["rms"], g["mean"]]
-                    for g in res.worst_groups])),
-        ("table", (["largest held-out misfits (fold predictions)", "wheel", "load [N]", "slip", "rows",
-                    "RMS / noise", "mean (model - data) / noise"],
-                   [[LABELS[g["quantity"]], g["wheel"], g["load_N"], g["slip"], g["rows"], g["rms"], g["mean"]]
-                    for g in res.worst_held_out])),
+        _misfit_table("largest misfits of the final model", res.worst_groups),
+        _misfit_table("largest held-out misfits (fold predictions)", res.worst_held_out),
         ("h2", "1. Numerics first"),
         ("p", "Predictions at the production quadrature order against a 4x finer one, and the steady-state load "
               "balance, at the base fit; errors are divided by the measurement noise scale. "

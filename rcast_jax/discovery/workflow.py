@@ -12,8 +12,8 @@ c. residual diagnostics: standardised residuals against slip, load, grouser coun
 d. every candidate effect of the registry is refitted with the current model and scored by
    cross-validation that holds out whole slip levels (or loads, or wheels) and by BIC;
 e. a candidate is accepted only if (1) its held-out improvement is significant (one-sided paired test over the
-   held-out levels, Wilcoxon's signed-rank by default, p < ``p_value``) and at least ``min_gain`` relative, (2) BIC drops by more than
-   ``bic_drop``, (3) its parameters are physically plausible (inside their ranges, not on a limit) and
+   held-out levels, Wilcoxon's signed-rank by default, p < ``p_value``) and at least ``min_gain`` relative, (2) BIC
+   drops by more than ``bic_drop``, (3) its parameters are physically plausible (inside their ranges, not on a limit) and
    identifiable (a finite standard error and a variance inflation below 1e4, i.e. not a combination of the
    other free parameters; the 95 % intervals are reported); a refused candidate with some (not all) of its
    parameters on a limit is refitted with those held at 0 (their base-model value) and judged again, and is
@@ -659,25 +659,22 @@ def discover_many(datasets, soil_init: Soil, base_effects=(), settings: Discover
         for j, (r, act, *_) in enumerate(jobs):
             n = len(r.ds)
             meas_mask = np.asarray(r.data.mask)[:n].astype(bool)
-            held_levels, held_sq, by_q = [], [], [[], [], []]
-            held_out = np.full((n, 3), np.nan)  # each row's standardised residual in the fold that held it out
+            # each row's standardised residual in the fold that held it out (folds hold out whole levels, each
+            # row once); NaN where unmeasured
+            held_out = np.full((n, 3), np.nan)
+            was_held = np.zeros(n, dtype=bool)
             for fi, train in enumerate(r.folds):
                 held = ~train
-                rr = np.where(meas_mask, r_folds[f0 + fi][:n], np.nan)
-                held_out[held] = rr[held]
-                for li in np.unique(r.levels.index[held]):
-                    sel = r.levels.index == li
-                    held_levels.append(li)
-                    held_sq.append(np.nanmean(rr[sel] ** 2))
-                for qi in range(3):
-                    by_q[qi].extend(rr[held & meas_mask[:, qi], qi] ** 2)
+                held_out[held] = np.where(meas_mask, r_folds[f0 + fi][:n], np.nan)[held]
+                was_held |= held
             f0 += len(r.folds)
-            order = np.argsort(held_levels)
-            per_level = np.asarray(held_sq)[order]
+            sq = held_out ** 2
+            per_level = np.array([np.nanmean(sq[r.levels.index == li]) for li in np.unique(r.levels.index[was_held])])
+            by_q = [sq[np.isfinite(sq[:, qi]), qi] for qi in range(3)]
             out.append({"active": act, "u": np.asarray(u[j]), "chi2": float(chi2[j]),
                         "fisher": np.asarray(fisher[j]), "mask": np.asarray(masks[j]),
                         "converged": bool(done[j]), "cv_per_level": per_level, "cv": float(np.mean(per_level)),
-                        "cv_rms_by_quantity": {q: float(np.sqrt(np.mean(v))) if v else float("nan")
+                        "cv_rms_by_quantity": {q: float(np.sqrt(np.mean(v))) if len(v) else float("nan")
                                                for q, v in zip(QUANTITIES, by_q)},
                         "residuals": r_full[j][:n], "y": y_all[j][:n], "held_out": held_out})
         return out
@@ -857,7 +854,8 @@ def _result(r: _Run, problem: _Problem, soil_init: Soil, fixed, settings: Discov
                      "--fit-starts 8 (results/discovery/README.md)")
     return DiscoveryResult(
         verdict=verdict(selected, gap_after, worst, r.candidates, proposal, hyps, r.next_measurement, worst_ho),
-        worst_groups=worst, worst_held_out=worst_ho, proposal=proposal, hypotheses=hyps, next_measurement=r.next_measurement,
+        worst_groups=worst, worst_held_out=worst_ho, proposal=proposal, hypotheses=hyps,
+        next_measurement=r.next_measurement,
         selected_effects=selected, gap_before=float(math.sqrt(r.before["cv"])), gap_after=gap_after,
         gap_metric=(f"RMS standardised residual ((model - data) / noise scale) on held-out {settings.cv_by} "
                     f"groups, pooled over drawbar pull, torque and sinkage; {len(r.folds)} folds; 1.0 = noise level"),
