@@ -12,7 +12,7 @@ from rcast_jax.fitting import synthetic
 from rcast_jax.terramechanics import ModelSpec, load_soil, make_wheel
 from rcast_jax.wheeldata.format import concat
 from tests import alt_models
-from tests.test_discovery import LOADS, SLIPS
+from tests.test_discovery import LOADS
 
 
 # The design these proposals were written and measured on (one skid slip). With the discovery design's second skid

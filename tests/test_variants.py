@@ -12,7 +12,6 @@ import pytest
 from rcast_jax.chassis import families, load_chassis, mj_model
 from rcast_jax.chassis.variants import VariantSpace
 from rcast_jax.core.errors import ConfigError
-from rcast_jax.design.sweep import physical_samples
 from rcast_jax.design.sweepfile import load_sweep
 from rcast_jax.scenarios import arrays, mobility
 from rcast_jax import terrain as terrain_lib

@@ -1,0 +1,76 @@
+"""Look for the CMU grousered wheel's lug count in the testbed's raw speed logs (a scratch check, not a test).
+
+A wheel with N lugs loads its drive N times a revolution, so a line at N rotation orders should show in the
+measured rim speed (and perhaps in the carriage speed and height) of the grousered wheel and not of the smooth one.
+The logs are the per-trial text files of the source repository (not in ../shared/data: PROVENANCE.txt lists them as
+not copied), columns X [mm], Vx [mm/s], Vry [mm/s], slip angle, Z [mm], arduino time [ms], system time [s]
+(`raw-data-processing/read_speed_data.m`). Fetch them from https://github.com/robomechanics/3d-terramechanics at
+commit d8192d413780f585431ae686f4cd377dbbb66717 and name them WHEEL_VRY_BETA_TRIAL.txt in one folder:
+
+    raw-data-processing/gr630_grouser/3-16-21/10_100_0_1.txt  -> grouser_100_0_1.txt
+    raw-data-processing/gr630_grouser/3-16-21/10_40_0_1.txt   -> grouser_40_0_1.txt
+    raw-data-processing/gr810_grouser/3-3-21/10_10_0_1.txt    -> grouser_10_0_1.txt
+    raw-data-processing/gr810_vx_10/12-7-20/10_10_0_1.txt     -> smooth_10_0_1.txt
+    raw-data-processing/gr630_vx_10/12-3-20/10_100_0_1.txt    -> smooth_100_0_1.txt
+
+    .venv/bin/python results/discovery/lug_count_sensitivity/raw_log_spectra.py FOLDER
+
+For each log it takes the steady part (the last 40 s, where Z has settled and Vry is at its set point), removes a
+cubic trend, and prints the strongest spectral lines of Vry, Vx and Z between 5 and 60 rotation orders
+(f / (Vry / (2 pi r)), r = 58 mm as in set_rover_params.m; Vry is the rim speed the authors log) with their power
+over the median of that band (and, for Vry, the strongest power within 0.7 orders of each candidate count), and for Vx also the carriage-travel period Vx / f [mm]. A lug line must sit at the
+same order at every rim speed, in the grousered wheel only. Hann window, 8x zero padding, 70 Hz resampling (the
+logs run at about 80 Hz)."""
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy.signal import find_peaks
+
+RADIUS_MM = 58.0
+FS = 70.0
+STEADY_S = 40.0
+CANDIDATES = (12, 18, 24, 30, 36)  # lug counts with tip area ratio 0.1 for tip widths 3, 2, 1.5, 1.2, 1 mm
+
+
+def load(path):
+    a = np.loadtxt(path, delimiter=",", usecols=range(7))
+    return a[:, 6] - a[0, 6], a
+
+
+def lines(t, y, frot, lo=5.0, hi=60.0, keep=5):
+    tu = np.arange(t[0], t[-1], 1.0 / FS)
+    yu = np.interp(tu, t, y)
+    yu = yu - np.polyval(np.polyfit(tu, yu, 3), tu)
+    w = np.hanning(len(yu))
+    power = np.abs(np.fft.rfft(yu * w, 8 * len(yu))) ** 2
+    f = np.fft.rfftfreq(8 * len(yu), 1.0 / FS)
+    order = f / frot
+    band = (order > lo) & (order < hi)
+    peaks, _ = find_peaks(np.where(band, power, 0.0))
+    peaks = peaks[np.argsort(power[peaks])[::-1][:keep]]
+    med = np.median(power[band])
+    at = {n: power[(order > n - 0.7) & (order < n + 0.7)].max() / med for n in CANDIDATES}
+    return [(order[p], f[p], power[p] / med) for p in peaks], (tu[-1] - tu[0]) * frot, at
+
+
+def main(folder):
+    for path in sorted(Path(folder).glob("*_*_*_*.txt")):
+        t, a = load(path)
+        vx, vry, z = a[:, 1], a[:, 2], a[:, 4]
+        steady = t > t[-1] - STEADY_S
+        frot = vry[steady].mean() / (2 * np.pi * RADIUS_MM)
+        print(f"{path.name}: last {STEADY_S:.0f} s, Vry {vry[steady].mean():.1f} mm/s, Vx {vx[steady].mean():.2f} mm/s, "
+              f"rotation {frot:.4f} Hz")
+        for name, sig in (("Vry", vry), ("Vx", vx), ("Z", z)):
+            found, revs, at = lines(t[steady], sig[steady], frot)
+            desc = ", ".join(f"{o:.2f} ({p:.0f}x" + (f", {vx[steady].mean() / f:.2f} mm of travel)" if name == "Vx" else ")")
+                             for o, f, p in found)
+            print(f"  {name:3s} ({revs:.1f} rev): {desc}")
+            if name == "Vry":
+                print("      at candidate counts (+-0.7 orders, power/median): "
+                      + ", ".join(f"{n}: {v:.1f}x" for n, v in at.items()))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "/tmp/cmu_raw_logs")
