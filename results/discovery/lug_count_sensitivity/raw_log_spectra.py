@@ -12,6 +12,7 @@ commit d8192d413780f585431ae686f4cd377dbbb66717 and name them WHEEL_VRY_BETA_TRI
     raw-data-processing/gr810_grouser/3-3-21/10_10_0_1.txt    -> grouser_10_0_1.txt
     raw-data-processing/gr810_vx_10/12-7-20/10_10_0_1.txt     -> smooth_10_0_1.txt
     raw-data-processing/gr630_vx_10/12-3-20/10_100_0_1.txt    -> smooth_100_0_1.txt
+    raw-data-processing/gr810_grouser/3-3-21/10_8_0_1.txt     -> grouser_8_0_1.txt
 
     .venv/bin/python results/discovery/lug_count_sensitivity/raw_log_spectra.py FOLDER
 
@@ -20,7 +21,12 @@ cubic trend, and prints the strongest spectral lines of Vry, Vx and Z between 5 
 (f / (Vry / (2 pi r)), r = 58 mm as in set_rover_params.m; Vry is the rim speed the authors log) with their power
 over the median of that band (and, for Vry, the strongest power within 0.7 orders of each candidate count), and for Vx also the carriage-travel period Vx / f [mm]. A lug line must sit at the
 same order at every rim speed, in the grousered wheel only. Hann window, 8x zero padding, 70 Hz resampling (the
-logs run at about 80 Hz)."""
+logs run at about 80 Hz).
+
+Then the lug finder: for every order band n +- 0.5 (n = 10 ... 40) the amplitude [um/s] of the strongest rim-speed
+line, per log; a band is a lug candidate where every grousered log below 100 mm/s has at least 3x the smooth
+wheel's largest amplitude in that band. The rotation rate is the authors' own, w = Vry / r with r = 58 mm
+(`terramechanics/run_model.m`: params.state.w = Vry / 1000 / r)."""
 import sys
 from pathlib import Path
 
@@ -54,7 +60,24 @@ def lines(t, y, frot, lo=5.0, hi=60.0, keep=5):
     return [(order[p], f[p], power[p] / med) for p in peaks], (tu[-1] - tu[0]) * frot, at
 
 
+def band_amplitudes(t, y, frot, orders):
+    tu = np.arange(t[0], t[-1], 1.0 / FS)
+    yu = np.interp(tu, t, y)
+    yu = yu - np.polyval(np.polyfit(tu, yu, 3), tu)
+    w = np.hanning(len(yu))
+    spec = np.abs(np.fft.rfft(yu * w, 8 * len(yu))) * 2.0 / w.sum()
+    order = np.fft.rfftfreq(8 * len(yu), 1.0 / FS) / frot
+    out = {}
+    for n in orders:
+        m = (order > n - 0.5) & (order <= n + 0.5)
+        i = np.argmax(np.where(m, spec, 0.0))
+        out[n] = (order[i], spec[i])
+    return out
+
+
 def main(folder):
+    orders = range(10, 41)
+    amps = {}
     for path in sorted(Path(folder).glob("*_*_*_*.txt")):
         t, a = load(path)
         vx, vry, z = a[:, 1], a[:, 2], a[:, 4]
@@ -68,8 +91,21 @@ def main(folder):
                              for o, f, p in found)
             print(f"  {name:3s} ({revs:.1f} rev): {desc}")
             if name == "Vry":
+                amps[path.name] = band_amplitudes(t[steady], sig[steady], frot, orders)
+            if name == "Vry":
                 print("      at candidate counts (+-0.7 orders, power/median): "
                       + ", ".join(f"{n}: {v:.1f}x" for n, v in at.items()))
+
+
+    smooth = [k for k in amps if k.startswith("smooth")]
+    lugged = [k for k in amps if k.startswith("grouser") and float(k.split("_")[1]) < 100]
+    print(f"\nlug finder: rim-speed lines [um/s] in order bands, grousered logs {lugged} against smooth {smooth}")
+    for n in orders:
+        ref = max(amps[k][n][1] for k in smooth)
+        if all(amps[k][n][1] >= 3.0 * ref for k in lugged):
+            where = ", ".join(f"{k.split('_')[1]} mm/s: {amps[k][n][0]:.2f} orders {1e3 * amps[k][n][1]:.0f}" for k in lugged)
+            other = ", ".join(f"{k}: {1e3 * amps[k][n][1]:.0f}" for k in amps if k not in lugged)
+            print(f"  band {n}: {where} (others: {other})")
 
 
 if __name__ == "__main__":
