@@ -20,6 +20,7 @@ The measured data are the CSVs of results/fit/README.md (``results/_scratch/cmu_
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -33,7 +34,9 @@ from rcast_jax.fitting.data import slip_levels  # noqa: E402
 from rcast_jax.terramechanics import ModelSpec, load_soil, make_wheel, steady_state  # noqa: E402
 from rcast_jax.wheeldata import read_csv, t_quantile_975  # noqa: E402
 
-DATA = {"smooth": "results/_scratch/cmu_smooth.csv", "grouser": "results/_scratch/cmu_grouser.csv"}
+DATA = {"smooth": "results/_scratch/cmu_smooth.csv",
+        # another lug count's conversion: CMU_GROUSER_CSV=results/_scratch/cmu_grouser_n23.csv
+        "grouser": os.environ.get("CMU_GROUSER_CSV", "results/_scratch/cmu_grouser.csv")}
 RATIO_SLIPS = (0.23, 0.50, 0.75, 0.90)
 
 

@@ -13,6 +13,9 @@ commit d8192d413780f585431ae686f4cd377dbbb66717 and name them WHEEL_VRY_BETA_TRI
     raw-data-processing/gr810_vx_10/12-7-20/10_10_0_1.txt     -> smooth_10_0_1.txt
     raw-data-processing/gr630_vx_10/12-3-20/10_100_0_1.txt    -> smooth_100_0_1.txt
     raw-data-processing/gr810_grouser/3-3-21/10_8_0_1.txt     -> grouser_8_0_1.txt
+    raw-data-processing/gr810_grouser/12-14-20/10_10_0_1.txt  -> grouser_10_0_d121420.txt  (another test day)
+    raw-data-processing/gr810_vx_10/12-5-20/10_10_0_1.txt     -> smooth_10_0_d120520.txt
+    raw-data-processing/gr630_vx_10/11-19-20/10_40_0_1.txt    -> smooth_40_0_1.txt
 
     .venv/bin/python results/discovery/lug_count_sensitivity/raw_log_spectra.py FOLDER
 
@@ -23,9 +26,8 @@ over the median of that band (and, for Vry, the strongest power within 0.7 order
 same order at every rim speed, in the grousered wheel only. Hann window, 8x zero padding, 70 Hz resampling (the
 logs run at about 80 Hz).
 
-Then the lug finder: for every order band n +- 0.5 (n = 10 ... 40) the amplitude [um/s] of the strongest rim-speed
-line, per log; a band is a lug candidate where every grousered log below 100 mm/s has at least 3x the smooth
-wheel's largest amplitude in that band. The rotation rate is the authors' own, w = Vry / r with r = 58 mm
+Then a table: for every order band n +- 0.5 (n = 10 ... 40) the amplitude [um/s] of the strongest rim-speed line,
+per log, and the line in band 23 in each 20 s half (steadiness). The rotation rate is the authors' own, w = Vry / r with r = 58 mm
 (`terramechanics/run_model.m`: params.state.w = Vry / 1000 / r)."""
 import sys
 from pathlib import Path
@@ -97,15 +99,46 @@ def main(folder):
                       + ", ".join(f"{n}: {v:.1f}x" for n, v in at.items()))
 
 
-    smooth = [k for k in amps if k.startswith("smooth")]
-    lugged = [k for k in amps if k.startswith("grouser") and float(k.split("_")[1]) < 100]
-    print(f"\nlug finder: rim-speed lines [um/s] in order bands, grousered logs {lugged} against smooth {smooth}")
+    names = sorted(amps, key=lambda k: (k.split("_")[0], float(k.split("_")[1]), k))
+    print("\nrim-speed line amplitude [um/s] (strongest within each order band n +- 0.5), last 40 s:")
+    print("band " + " ".join(f"{k.replace('_0_', '_').replace('.txt', ''):>16s}" for k in names))
     for n in orders:
-        ref = max(amps[k][n][1] for k in smooth)
-        if all(amps[k][n][1] >= 3.0 * ref for k in lugged):
-            where = ", ".join(f"{k.split('_')[1]} mm/s: {amps[k][n][0]:.2f} orders {1e3 * amps[k][n][1]:.0f}" for k in lugged)
-            other = ", ".join(f"{k}: {1e3 * amps[k][n][1]:.0f}" for k in amps if k not in lugged)
-            print(f"  band {n}: {where} (others: {other})")
+        print(f"{n:4d} " + " ".join(f"{1e3 * amps[k][n][1]:16.0f}" for k in names))
+    print("\nline in band 23, each 20 s half of the last 40 s (order, um/s):")
+    for k in names:
+        t, a = load(Path(folder) / k)
+        steady = t > t[-1] - STEADY_S
+        half = t[-1] - STEADY_S / 2
+        out = []
+        for sel in (steady & (t <= half), t > half):
+            frot = a[sel, 2].mean() / (2 * np.pi * RADIUS_MM)
+            o, v = band_amplitudes(t[sel], a[sel, 2], frot, [23])[23]
+            out.append(f"{o:.2f} {1e3 * v:.0f}")
+        print(f"  {k}: " + " | ".join(out))
+
+    print("\nthe rotation rate itself: the strongest lines near 1 and 2 orders (a once-per-revolution load) in the logs"
+          " with >= 4 revolutions, and the band-23 line over the drive line (38-39 orders):")
+    for k in names:
+        t, a = load(Path(folder) / k)
+        steady = t > t[-1] - STEADY_S
+        frot = a[steady, 2].mean() / (2 * np.pi * RADIUS_MM)
+        if (t[steady][-1] - t[steady][0]) * frot < 4.0:
+            continue
+        tu = np.arange(t[steady][0], t[steady][-1], 1.0 / FS)
+        y = np.interp(tu, t[steady], a[steady, 2])
+        y = y - np.polyval(np.polyfit(tu, y, 1), tu)
+        w = np.hanning(len(y))
+        spec = np.abs(np.fft.rfft(y * w, 16 * len(y))) * 2.0 / w.sum()
+        order = np.fft.rfftfreq(16 * len(y), 1.0 / FS) / frot
+        near = []
+        for lo, hi in ((0.6, 1.4), (1.6, 2.4)):
+            m = (order > lo) & (order < hi)
+            i = np.argmax(np.where(m, spec, 0.0))
+            near.append(f"{order[i]:.3f} ({1e3 * spec[i]:.0f} um/s)")
+        b = band_amplitudes(t[steady], a[steady, 2], frot, [23, 38, 39])
+        drive = max((b[38], b[39]), key=lambda x: x[1])[0]
+        print(f"  {k}: near 1: {near[0]}, near 2: {near[1]}; band 23 / drive line = {b[23][0]:.2f} / {drive:.2f}"
+              f" = {b[23][0] / drive:.3f}")
 
 
 if __name__ == "__main__":
