@@ -22,12 +22,15 @@ commit d8192d413780f585431ae686f4cd377dbbb66717 and name them WHEEL_VRY_BETA_TRI
 For each log it takes the steady part (the last 40 s, where Z has settled and Vry is at its set point), removes a
 cubic trend, and prints the strongest spectral lines of Vry, Vx and Z between 5 and 60 rotation orders
 (f / (Vry / (2 pi r)), r = 58 mm as in set_rover_params.m; Vry is the rim speed the authors log) with their power
-over the median of that band (and, for Vry, the strongest power within 0.7 orders of each candidate count), and for Vx also the carriage-travel period Vx / f [mm]. A lug line must sit at the
-same order at every rim speed, in the grousered wheel only. Hann window, 8x zero padding, 70 Hz resampling (the
-logs run at about 80 Hz).
+over the median of that band (for Vry also the strongest power within 0.7 orders of each candidate count; for Vx
+also the carriage-travel period Vx / f [mm]). A lug line must sit at the same order at every rim speed, in the
+grousered wheel only. Hann window, 8x zero padding, 70 Hz resampling (the logs run at about 77 Hz).
 
 Then a table: for every order band n +- 0.5 (n = 10 ... 40) the amplitude [um/s] of the strongest rim-speed line,
-per log, and the line in band 23 in each 20 s half (steadiness). The rotation rate is the authors' own, w = Vry / r with r = 58 mm
+per log, the line in band 23 in each 20 s half (steadiness) and in the carriage speed, and, for the logs with at
+least 4 revolutions, the strongest rim-speed lines near 1 and 2 orders (a once-per-revolution load: where the true
+rotation rate sits against w = Vry / r; linear detrend, 16x padding) and the band-23 line over the drive line.
+The rotation rate is the authors' own, w = Vry / r with r = 58 mm
 (`terramechanics/run_model.m`: params.state.w = Vry / 1000 / r)."""
 import sys
 from pathlib import Path
@@ -104,7 +107,7 @@ def main(folder):
     print("band " + " ".join(f"{k.replace('_0_', '_').replace('.txt', ''):>16s}" for k in names))
     for n in orders:
         print(f"{n:4d} " + " ".join(f"{1e3 * amps[k][n][1]:16.0f}" for k in names))
-    print("\nline in band 23, each 20 s half of the last 40 s (order, um/s):")
+    print("\nline in band 23, each 20 s half of the last 40 s (order, um/s), and the carriage speed's:")
     for k in names:
         t, a = load(Path(folder) / k)
         steady = t > t[-1] - STEADY_S
@@ -114,7 +117,9 @@ def main(folder):
             frot = a[sel, 2].mean() / (2 * np.pi * RADIUS_MM)
             o, v = band_amplitudes(t[sel], a[sel, 2], frot, [23])[23]
             out.append(f"{o:.2f} {1e3 * v:.0f}")
-        print(f"  {k}: " + " | ".join(out))
+        frot = a[steady, 2].mean() / (2 * np.pi * RADIUS_MM)
+        oc, vc = band_amplitudes(t[steady], a[steady, 1], frot, [23])[23]
+        print(f"  {k}: " + " | ".join(out) + f"; carriage speed in band 23 (last 40 s): {oc:.2f} {1e3 * vc:.0f}")
 
     print("\nthe rotation rate itself: the strongest lines near 1 and 2 orders (a once-per-revolution load) in the logs"
           " with >= 4 revolutions, and the band-23 line over the drive line (38-39 orders):")
