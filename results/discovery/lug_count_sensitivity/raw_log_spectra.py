@@ -16,6 +16,10 @@ commit d8192d413780f585431ae686f4cd377dbbb66717 and name them WHEEL_VRY_BETA_TRI
     raw-data-processing/gr810_grouser/12-14-20/10_10_0_1.txt  -> grouser_10_0_d121420.txt  (another test day)
     raw-data-processing/gr810_vx_10/12-5-20/10_10_0_1.txt     -> smooth_10_0_d120520.txt
     raw-data-processing/gr630_vx_10/11-19-20/10_40_0_1.txt    -> smooth_40_0_1.txt
+    raw-data-processing/gr630_grouser/3-16-21/10_40_0_2.txt   -> grouser_40_0_2.txt
+    raw-data-processing/gr630_grouser/3-16-21/10_40_0_3.txt   -> grouser_40_0_3.txt
+    raw-data-processing/gr810_grouser/3-2-21/10_20_0_1.txt    -> grouser_20_0_1.txt
+    raw-data-processing/gr810_vx_10/12-5-20/10_20_0_1.txt     -> smooth_20_0_1.txt
 
     .venv/bin/python results/discovery/lug_count_sensitivity/raw_log_spectra.py FOLDER
 
