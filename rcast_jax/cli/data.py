@@ -13,7 +13,8 @@ def register(sub) -> None:
     c.add_argument("src", nargs="?", default=None, help="source file (default: the copy under ../shared/data)")
     c.add_argument("--wheel", choices=("smooth", "grouser"), default="smooth", help="CMU wheel")
     c.add_argument("--all-slip-angles", action="store_true", help="CMU: keep beta != 0 rows too")
-    c.add_argument("--grouser-count", type=float, default=None, help="CMU grouser wheel: lug count (not in the data; 23-24 from the source's raw rim-speed logs)")
+    c.add_argument("--grouser-count", type=float, default=None,
+                   help="CMU grouser wheel: lug count (not in the data; 23-25 from the source's raw rim-speed logs)")
     c.add_argument("--source", default=None, help="roverdevkit: ding2011, wang_han, hurrell ...")
     c.add_argument("--out", required=True, help="output CSV")
     c.set_defaults(func=run)

@@ -154,8 +154,9 @@ def load_cmu(path: str | Path, wheel: str, slip_angle_zero_only: bool = True,
     grousers by height h_g = 5 mm and tip area ratio mu = 0.1 only), so the grousered wheel gets
     ``grouser_count = NaN`` (unknown) unless the caller passes ``grouser_count``; the smooth wheel gets 0.
     The source's raw rim-speed logs (not in ../shared/data) show a lug line at 22.8-22.9 rotation orders in
-    every grousered trial below 100 mm/s: 23 or 24 lugs (results/discovery/README.md, "The CMU lug count";
-    the folder names gr630/gr810 are the drive's gear ratios, not lug counts).
+    every analysed grousered trial below 100 mm/s: 23 to 25 lugs, depending on the radius the rim speed is
+    logged at (results/discovery/README.md, "The CMU lug count"; the folder names gr630/gr810 belong to the
+    drive, most likely its gear ratios, not to a lug count).
 
     ``slip_angle_zero_only=True`` keeps the beta == 0 trials (straight driving) only.
     """
