@@ -53,46 +53,52 @@ def load(path):
     return a[:, 6] - a[0, 6], a
 
 
-def lines(t, y, frot, lo=5.0, hi=60.0, keep=5):
+def rotation_hz(vry):
+    """the authors' rotation rate w / 2 pi = Vry / (2 pi r)"""
+    return vry.mean() / (2 * np.pi * RADIUS_MM)
+
+
+def spectrum(t, y, frot, detrend=3, pad=8):
+    """Resample to FS, remove a polynomial trend, Hann window, zero padding: (order, f [Hz], power, amplitude)."""
     tu = np.arange(t[0], t[-1], 1.0 / FS)
     yu = np.interp(tu, t, y)
-    yu = yu - np.polyval(np.polyfit(tu, yu, 3), tu)
+    yu = yu - np.polyval(np.polyfit(tu, yu, detrend), tu)
     w = np.hanning(len(yu))
-    power = np.abs(np.fft.rfft(yu * w, 8 * len(yu))) ** 2
-    f = np.fft.rfftfreq(8 * len(yu), 1.0 / FS)
-    order = f / frot
+    s = np.abs(np.fft.rfft(yu * w, pad * len(yu)))
+    f = np.fft.rfftfreq(pad * len(yu), 1.0 / FS)
+    return f / frot, f, s ** 2, s * 2.0 / w.sum()
+
+
+def strongest(order, values, lo, hi):
+    """(order, value) of the largest value with lo < order <= hi"""
+    i = np.argmax(np.where((order > lo) & (order <= hi), values, 0.0))
+    return order[i], values[i]
+
+
+def lines(t, y, frot, lo=5.0, hi=60.0, keep=5):
+    order, f, power, _ = spectrum(t, y, frot)
     band = (order > lo) & (order < hi)
     peaks, _ = find_peaks(np.where(band, power, 0.0))
     peaks = peaks[np.argsort(power[peaks])[::-1][:keep]]
     med = np.median(power[band])
     at = {n: power[(order > n - 0.7) & (order < n + 0.7)].max() / med for n in CANDIDATES}
-    return [(order[p], f[p], power[p] / med) for p in peaks], (tu[-1] - tu[0]) * frot, at
+    return [(order[p], f[p], power[p] / med) for p in peaks], (t[-1] - t[0]) * frot, at
 
 
 def band_amplitudes(t, y, frot, orders):
-    tu = np.arange(t[0], t[-1], 1.0 / FS)
-    yu = np.interp(tu, t, y)
-    yu = yu - np.polyval(np.polyfit(tu, yu, 3), tu)
-    w = np.hanning(len(yu))
-    spec = np.abs(np.fft.rfft(yu * w, 8 * len(yu))) * 2.0 / w.sum()
-    order = np.fft.rfftfreq(8 * len(yu), 1.0 / FS) / frot
-    out = {}
-    for n in orders:
-        m = (order > n - 0.5) & (order <= n + 0.5)
-        i = np.argmax(np.where(m, spec, 0.0))
-        out[n] = (order[i], spec[i])
-    return out
+    order, _, _, amp = spectrum(t, y, frot)
+    return {n: strongest(order, amp, n - 0.5, n + 0.5) for n in orders}
 
 
 def main(folder):
     orders = range(10, 41)
+    logs = {p.name: load(p) for p in sorted(Path(folder).glob("*_*_*_*.txt"))}
     amps = {}
-    for path in sorted(Path(folder).glob("*_*_*_*.txt")):
-        t, a = load(path)
+    for fname, (t, a) in logs.items():
         vx, vry, z = a[:, 1], a[:, 2], a[:, 4]
         steady = t > t[-1] - STEADY_S
-        frot = vry[steady].mean() / (2 * np.pi * RADIUS_MM)
-        print(f"{path.name}: last {STEADY_S:.0f} s, Vry {vry[steady].mean():.1f} mm/s, Vx {vx[steady].mean():.2f} mm/s, "
+        frot = rotation_hz(vry[steady])
+        print(f"{fname}: last {STEADY_S:.0f} s, Vry {vry[steady].mean():.1f} mm/s, Vx {vx[steady].mean():.2f} mm/s, "
               f"rotation {frot:.4f} Hz")
         for name, sig in (("Vry", vry), ("Vx", vx), ("Z", z)):
             found, revs, at = lines(t[steady], sig[steady], frot)
@@ -100,11 +106,9 @@ def main(folder):
                              for o, f, p in found)
             print(f"  {name:3s} ({revs:.1f} rev): {desc}")
             if name == "Vry":
-                amps[path.name] = band_amplitudes(t[steady], sig[steady], frot, orders)
-            if name == "Vry":
+                amps[fname] = band_amplitudes(t[steady], sig[steady], frot, orders)
                 print("      at candidate counts (+-0.7 orders, power/median): "
                       + ", ".join(f"{n}: {v:.1f}x" for n, v in at.items()))
-
 
     names = sorted(amps, key=lambda k: (k.split("_")[0], float(k.split("_")[1]), k))
     print("\nrim-speed line amplitude [um/s] (strongest within each order band n +- 0.5), last 40 s:")
@@ -113,40 +117,30 @@ def main(folder):
         print(f"{n:4d} " + " ".join(f"{1e3 * amps[k][n][1]:16.0f}" for k in names))
     print("\nline in band 23, each 20 s half of the last 40 s (order, um/s), and the carriage speed's:")
     for k in names:
-        t, a = load(Path(folder) / k)
+        t, a = logs[k]
         steady = t > t[-1] - STEADY_S
         half = t[-1] - STEADY_S / 2
         out = []
         for sel in (steady & (t <= half), t > half):
-            frot = a[sel, 2].mean() / (2 * np.pi * RADIUS_MM)
-            o, v = band_amplitudes(t[sel], a[sel, 2], frot, [23])[23]
+            o, v = band_amplitudes(t[sel], a[sel, 2], rotation_hz(a[sel, 2]), [23])[23]
             out.append(f"{o:.2f} {1e3 * v:.0f}")
-        frot = a[steady, 2].mean() / (2 * np.pi * RADIUS_MM)
-        oc, vc = band_amplitudes(t[steady], a[steady, 1], frot, [23])[23]
+        oc, vc = band_amplitudes(t[steady], a[steady, 1], rotation_hz(a[steady, 2]), [23])[23]
         print(f"  {k}: " + " | ".join(out) + f"; carriage speed in band 23 (last 40 s): {oc:.2f} {1e3 * vc:.0f}")
 
     print("\nthe rotation rate itself: the strongest lines near 1 and 2 orders (a once-per-revolution load) in the logs"
           " with >= 4 revolutions, and the band-23 line over the drive line (38-39 orders):")
     for k in names:
-        t, a = load(Path(folder) / k)
+        t, a = logs[k]
         steady = t > t[-1] - STEADY_S
-        frot = a[steady, 2].mean() / (2 * np.pi * RADIUS_MM)
+        frot = rotation_hz(a[steady, 2])
         if (t[steady][-1] - t[steady][0]) * frot < 4.0:
             continue
-        tu = np.arange(t[steady][0], t[steady][-1], 1.0 / FS)
-        y = np.interp(tu, t[steady], a[steady, 2])
-        y = y - np.polyval(np.polyfit(tu, y, 1), tu)
-        w = np.hanning(len(y))
-        spec = np.abs(np.fft.rfft(y * w, 16 * len(y))) * 2.0 / w.sum()
-        order = np.fft.rfftfreq(16 * len(y), 1.0 / FS) / frot
-        near = []
-        for lo, hi in ((0.6, 1.4), (1.6, 2.4)):
-            m = (order > lo) & (order < hi)
-            i = np.argmax(np.where(m, spec, 0.0))
-            near.append(f"{order[i]:.3f} ({1e3 * spec[i]:.0f} um/s)")
+        order, _, _, amp = spectrum(t[steady], a[steady, 2], frot, detrend=1, pad=16)
+        near = [strongest(order, amp, lo, hi) for lo, hi in ((0.6, 1.4), (1.6, 2.4))]
         b = band_amplitudes(t[steady], a[steady, 2], frot, [23, 38, 39])
         drive = max((b[38], b[39]), key=lambda x: x[1])[0]
-        print(f"  {k}: near 1: {near[0]}, near 2: {near[1]}; band 23 / drive line = {b[23][0]:.2f} / {drive:.2f}"
+        print(f"  {k}: near 1: {near[0][0]:.3f} ({1e3 * near[0][1]:.0f} um/s), near 2: {near[1][0]:.3f} "
+              f"({1e3 * near[1][1]:.0f} um/s); band 23 / drive line = {b[23][0]:.2f} / {drive:.2f}"
               f" = {b[23][0] / drive:.3f}")
 
 
